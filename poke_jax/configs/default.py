@@ -1,0 +1,68 @@
+"""Configs: `--config=poke_jax/configs/default.py:VARIANT`, fields overridable one by one.
+
+Variants:
+  default: CPU-friendly 64x64 world with the 16 training objects, 1 to 3 in a scene.
+  tiny: a small pool and short pokes for tests.
+"""
+
+import ml_collections
+
+
+def sim_config() -> ml_collections.ConfigDict:
+  """The world: object pool, scene size, poke execution and rest detection."""
+  return ml_collections.ConfigDict(dict(
+      assets_dir='',                # '' is the repository's assets/ folder.
+      objects='train',              # 'train', 'novel', 'all' or comma-separated names.
+      num_objects=3,                # Most objects standing in the arena per scene.
+      min_objects=1,
+      max_geom_pairs=-1,            # MJX broad-phase cap per collision group (-1: off).
+      arena_half=0.3,               # Inner half-width of the arena (m), as in arena.xml.
+      spawn_margin=0.015,           # Clearance between spawned objects and walls (m).
+      spawn_candidates=24,
+      poke_height=0.0,              # Finger frame height while poking (tip 1 cm above table).
+      hover_height=0.17,            # Height the finger descends from and lifts to.
+      retract=(0.0, -0.72, 0.3),    # Finger parking spot, outside the camera's view.
+      descend_steps=20,             # Physics steps (4 ms each) per poke phase.
+      push_steps=100,
+      lift_steps=20,
+      settle_steps=150,             # Cap on steps waiting for objects to come to rest.
+      min_settle_steps=5,           # Steps always taken, so that rest is measured, not assumed.
+      rest_speed=0.01,              # m/s: below this (and the angular bound) at rest.
+      rest_angular_speed=0.1,       # rad/s.
+      poke_length=(0.04, 0.12),     # Range of poke lengths l (m).
+  ))
+
+
+def render_config() -> ml_collections.ConfigDict:
+  return ml_collections.ConfigDict(dict(
+      camera='kinect',
+      height=64,
+      width=64,
+      shadows=True,
+      noise_std=0.0,                # Gaussian sensor noise, in 0..255 units.
+      randomization=dict(           # Domain randomization hooks, off by default.
+          light_angle=0.0, light_gain=0.0, color=0.0, camera_pos=0.0, camera_angle=0.0),
+  ))
+
+
+def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
+  config = ml_collections.ConfigDict()
+  config.variant = variant
+  config.seed = 0
+  config.sim = sim_config()
+  config.render = render_config()
+  config.demo = ml_collections.ConfigDict(dict(num_worlds=8, num_pokes=2))
+  if variant == 'default':
+    pass
+  elif variant == 'tiny':
+    config.sim.objects = 'cube,block,can,hammer'
+    config.sim.num_objects = 2
+    config.sim.push_steps = 60
+    config.sim.settle_steps = 100
+    config.render.height = config.render.width = 32
+    config.demo.num_worlds = 2
+    config.demo.num_pokes = 1
+  else:
+    raise ValueError(f'unknown config variant {variant!r}: choose default or tiny')
+  config.lock()
+  return config

@@ -1,0 +1,61 @@
+"""What every `python -m poke_jax.experiments.*` entry point shares: flags and errors.
+
+`--config=poke_jax/configs/default.py:VARIANT` picks a config variant and
+`--config.sim.num_objects=2` overrides one field (a mistyped field is an error naming it);
+`--workdir` is where outputs go. `run(main)` turns the project's own errors (bad input)
+into one line on stderr and exit code 1 instead of a traceback.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import sys
+from typing import Callable
+
+from absl import app
+from absl import flags
+from ml_collections import config_flags
+
+DEFAULT_CONFIG = str(pathlib.Path(__file__).resolve().parents[1] / 'configs' / 'default.py')
+
+# Errors that mean "the input is wrong", reported without a traceback.
+USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, PermissionError, KeyError)
+
+
+class UserError(Exception):
+  """Bad input found by an entry point; its message is shown as is."""
+
+
+def define_flags(default_workdir: str | None = None) -> None:
+  config_flags.DEFINE_config_file('config', DEFAULT_CONFIG, 'Config file and variant.',
+                                  lock_config=True)
+  flags.DEFINE_string('workdir', default_workdir, 'Directory for outputs.')
+
+
+def workdir(path: str | None) -> pathlib.Path:
+  """Creates `path` if needed and checks that it can be written, with a one-line error."""
+  if not path:
+    raise UserError('--workdir is required')
+  p = pathlib.Path(path).expanduser()
+  if p.exists() and not p.is_dir():
+    raise UserError(f'workdir {p} exists and is not a directory')
+  try:
+    p.mkdir(parents=True, exist_ok=True)
+  except OSError as e:
+    raise UserError(f'cannot create workdir {p}: {e.strerror}') from e
+  if not os.access(p, os.W_OK | os.X_OK):
+    raise UserError(f'workdir {p} is not writable')
+  return p
+
+
+def run(main: Callable[[list[str]], None]) -> None:
+  """absl's app.run with the project's errors shown as `error: ...` and exit code 1."""
+  def guarded(argv):
+    try:
+      main(argv)
+    except (UserError, *USER_ERRORS) as e:
+      message = e.args[0] if isinstance(e, KeyError) and e.args else e
+      print(f'error: {message}', file=sys.stderr)
+      sys.exit(1)
+  app.run(guarded)

@@ -1,0 +1,207 @@
+"""The poking world as pure functions: `reset(key)`, `poke(state, action)`, `render(state)`.
+
+Shaped like mujoco_playground's environments: a `PokeWorld` holds the static scene (the
+compiled MjModel and its MJX copy, object slots, renderer) and its methods are pure
+functions of pytrees, so `jax.jit(jax.vmap(world.poke))` runs a batch of worlds.
+
+A poke action is the paper's (p, theta, l) as a float vector [x, y, theta, length] in
+world units (metres, radians) on the table plane. The finger is lowered at
+p1 = p - l/2 (cos theta, sin theta), moved in a straight line to p2 = p + l/2 (...) at a
+fixed height, lifted, retracted out of the camera's view, and the world is simulated until
+every object is at rest (or a step cap is reached). Where p1 lies on an object the finger
+comes down on it and physics decides what happens, as it would for a real finger.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import ml_collections
+import mujoco
+import numpy as np
+from flax import struct
+from mujoco import mjx
+
+from poke_jax.sim import render as render_lib
+from poke_jax.sim import scene
+
+GRAVITY = 9.81
+
+
+@struct.dataclass
+class State:
+  """A batchable world state."""
+  data: mjx.Data
+  object_mask: jax.Array  # [N] bool: object slot i stands in the arena.
+  num_steps: jax.Array    # [] int32 physics steps taken by the last reset or poke.
+
+
+def poke_endpoints(action: jax.Array) -> tuple[jax.Array, jax.Array]:
+  """The finger's start and end points p1, p2 ([2] each) of a poke [x, y, theta, length]."""
+  p, theta, length = action[:2], action[2], action[3]
+  u = jnp.stack([jnp.cos(theta), jnp.sin(theta)])
+  return p - 0.5 * length * u, p + 0.5 * length * u
+
+
+def yaw_from_quat(quat: jax.Array) -> jax.Array:
+  """Heading (rotation about world z) of [..., 4] wxyz quaternions."""
+  w, x, y, z = (quat[..., i] for i in range(4))
+  return jnp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+class PokeWorld:
+  """A compiled arena with a pool of objects, and the pure functions that act on it."""
+
+  def __init__(self, sim: ml_collections.ConfigDict, render: ml_collections.ConfigDict):
+    self.config = sim
+    self.object_names = scene.resolve_objects(sim.objects, sim.assets_dir or scene.ASSETS_DIR)
+    self.num_slots = len(self.object_names)
+    if not 1 <= sim.min_objects <= sim.num_objects:
+      raise ValueError(f'sim.min_objects={sim.min_objects} and sim.num_objects='
+                       f'{sim.num_objects} must satisfy 1 <= min_objects <= num_objects')
+    if sim.num_objects > self.num_slots:
+      raise ValueError(f'sim.num_objects={sim.num_objects} exceeds the {self.num_slots} '
+                       f'objects of the pool {sim.objects!r}')
+    self.mj_model = scene.build_model(self.object_names, sim.assets_dir or scene.ASSETS_DIR,
+                                      sim.max_geom_pairs)
+    m = self.mj_model
+    self.mjx_model = mjx.put_model(m)
+    self.body_ids = np.array([m.body(f'obj{i}/{n}').id for i, n in enumerate(self.object_names)])
+    joints = [m.joint(f'obj{i}/joint').id for i in range(self.num_slots)]
+    self.qpos_adr = m.jnt_qposadr[joints]
+    self.dof_adr = m.jnt_dofadr[joints]
+    self.finger_qpos = m.jnt_qposadr[[m.joint(f'finger_{a}').id for a in 'xyz']]
+    self.finger_dof = m.jnt_dofadr[[m.joint(f'finger_{a}').id for a in 'xyz']]
+    self.object_mass = m.body_subtreemass[self.body_ids].astype(np.float32)
+    geom_object = np.full(m.ngeom, -1, np.int32)
+    radius = np.zeros(self.num_slots, np.float32)
+    for i, b in enumerate(self.body_ids):
+      geoms = np.nonzero(m.geom_bodyid == b)[0]
+      geom_object[geoms] = i
+      radius[i] = max(np.linalg.norm(m.geom_pos[g, :2]) + m.geom_rbound[g] for g in geoms)
+    # Footprint radius about the body origin: the bounding-sphere bound, good for spacing.
+    self.object_radius = radius
+    self.geom_object = geom_object
+    self.park_qpos = np.stack([scene.park_position(i) for i in range(self.num_slots)])
+    self.renderer = render_lib.Renderer(m, render.camera, render.height, render.width,
+                                        shadows=render.shadows, noise_std=render.noise_std,
+                                        geom_object=geom_object)
+    self.randomization = render_lib.RandomizationConfig(**render.randomization.to_dict())
+
+  # ---- state helpers -------------------------------------------------------------------
+
+  def object_pose(self, state: State) -> tuple[jax.Array, jax.Array]:
+    """Positions [N, 3] (footprint centres) and wxyz quaternions [N, 4] of all slots."""
+    qpos = state.data.qpos
+    idx = self.qpos_adr[:, None]
+    return qpos[idx + np.arange(3)], qpos[idx + 3 + np.arange(4)]
+
+  def _pin(self, data: mjx.Data, mask: jax.Array, finger_xyz: jax.Array) -> mjx.Data:
+    """Puts the finger at `finger_xyz` at rest and holds parked objects at their spots."""
+    idx = self.qpos_adr[:, None] + np.arange(7)
+    parked = jnp.concatenate([jnp.asarray(self.park_qpos), jnp.tile(jnp.array([1.0, 0, 0, 0]),
+                                                                   (self.num_slots, 1))], -1)
+    qpos = data.qpos.at[idx].set(jnp.where(mask[:, None], data.qpos[idx], parked))
+    qpos = qpos.at[self.finger_qpos].set(finger_xyz)
+    dof = self.dof_adr[:, None] + np.arange(6)
+    qvel = data.qvel.at[dof].set(jnp.where(mask[:, None], data.qvel[dof], 0.0))
+    qvel = qvel.at[self.finger_dof].set(0.0)
+    lift = jnp.where(mask, 0.0, self.object_mass * GRAVITY)
+    xfrc = data.xfrc_applied.at[self.body_ids, 2].set(lift)
+    return data.replace(qpos=qpos, qvel=qvel, ctrl=finger_xyz, xfrc_applied=xfrc)
+
+  def at_rest(self, state_or_data) -> jax.Array:
+    data, mask = (state_or_data.data, state_or_data.object_mask)
+    dof = self.dof_adr[:, None] + np.arange(6)
+    v = data.qvel[dof]
+    moving = (jnp.linalg.norm(v[:, :3], axis=-1) > self.config.rest_speed) | (
+        jnp.linalg.norm(v[:, 3:], axis=-1) > self.config.rest_angular_speed)
+    return ~jnp.any(moving & mask)
+
+  def _settle(self, data: mjx.Data, mask: jax.Array) -> tuple[mjx.Data, jax.Array]:
+    """Steps until all present objects are at rest or `settle_steps` have passed."""
+    def moving(carry):
+      d, i = carry
+      return (i < self.config.min_settle_steps) | (
+          (i < self.config.settle_steps) & ~self.at_rest(State(d, mask, i)))
+
+    def step(carry):
+      d, i = carry
+      return mjx.step(self.mjx_model, d), i + 1
+
+    return jax.lax.while_loop(moving, step, (data, jnp.int32(0)))
+
+  # ---- the three pure functions ------------------------------------------------------
+
+  def reset(self, key: jax.Array) -> State:
+    """A new scene: min_objects..num_objects random objects of the pool at random poses."""
+    cfg = self.config
+    k_num, k_order, k_yaw, k_xy = jax.random.split(key, 4)
+    num = jax.random.randint(k_num, (), cfg.min_objects, cfg.num_objects + 1)
+    rank = jnp.argsort(jax.random.permutation(k_order, self.num_slots))
+    mask = rank < num
+    # Sequential rejection sampling: each present object takes the first of a few
+    # candidate spots that keeps clear of the objects placed before it.
+    xy = jnp.zeros((self.num_slots, 2))
+    placed = jnp.zeros(self.num_slots, bool)
+    radius = jnp.asarray(self.object_radius)
+    for i, k in enumerate(jax.random.split(k_xy, self.num_slots)):
+      limit = cfg.arena_half - self.object_radius[i] - cfg.spawn_margin
+      cand = jax.random.uniform(k, (cfg.spawn_candidates, 2), minval=-limit, maxval=limit)
+      gap = jnp.linalg.norm(cand[:, None] - xy[None], axis=-1) - radius[i] - radius
+      ok = jnp.all((gap > cfg.spawn_margin) | ~placed[None], axis=-1)
+      xy = xy.at[i].set(cand[jnp.argmax(ok)])
+      placed = placed.at[i].set(mask[i])
+    yaw = jax.random.uniform(k_yaw, (self.num_slots,), minval=-jnp.pi, maxval=jnp.pi)
+    return self.place(mask, xy, yaw)
+
+  def place(self, mask: jax.Array, xy: jax.Array, yaw: jax.Array) -> State:
+    """A scene with object slots `mask` [N] standing at `xy` [N, 2] with headings `yaw` [N].
+
+    Objects are dropped from 1 mm and simulated until at rest; absent slots are parked.
+    """
+    quat = jnp.stack([jnp.cos(yaw / 2), 0 * yaw, 0 * yaw, jnp.sin(yaw / 2)], -1)
+    pose = jnp.concatenate([xy, jnp.full((self.num_slots, 1), 1e-3), quat], -1)
+    data = mjx.make_data(self.mjx_model)
+    qpos = data.qpos.at[self.qpos_adr[:, None] + np.arange(7)].set(pose)
+    data = self._pin(data.replace(qpos=qpos), mask, jnp.asarray(self.config.retract))
+    data, steps = self._settle(data, mask)
+    return State(data=mjx.kinematics(self.mjx_model, data), object_mask=mask, num_steps=steps)
+
+  def poke(self, state: State, action: jax.Array) -> State:
+    """Executes one poke [x, y, theta, length] and simulates until objects are at rest."""
+    cfg = self.config
+    p1, p2 = poke_endpoints(action)
+    n_down, n_push, n_up = cfg.descend_steps, cfg.push_steps, cfg.lift_steps
+    hover, low = cfg.hover_height, cfg.poke_height
+    data = self._pin(state.data, state.object_mask, jnp.append(p1, hover))
+
+    def finger_target(t):
+      s_down = jnp.clip((t + 1) / n_down, 0, 1)
+      s_push = jnp.clip((t + 1 - n_down) / n_push, 0, 1)
+      s_up = jnp.clip((t + 1 - n_down - n_push) / n_up, 0, 1)
+      z = jnp.where(t < n_down, hover + (low - hover) * s_down,
+                    jnp.where(t < n_down + n_push, low, low + (hover - low) * s_up))
+      return jnp.append(p1 + (p2 - p1) * s_push, z)
+
+    def step(d, t):
+      d = d.replace(ctrl=finger_target(t))
+      return mjx.step(self.mjx_model, d), None
+
+    data, _ = jax.lax.scan(step, data, jnp.arange(n_down + n_push + n_up))
+    data = self._pin(data, state.object_mask, jnp.asarray(cfg.retract))
+    data, steps = self._settle(data, state.object_mask)
+    return State(data=mjx.kinematics(self.mjx_model, data), object_mask=state.object_mask,
+                 num_steps=steps + n_down + n_push + n_up)
+
+  def render_params(self) -> render_lib.RenderParams:
+    return self.renderer.default_params()
+
+  def randomized_render_params(self, key: jax.Array) -> render_lib.RenderParams:
+    """Domain-randomized render parameters (identity unless `render.randomization` is set)."""
+    return render_lib.randomize_params(self.render_params(), key, self.randomization)
+
+  def render(self, state: State, params: render_lib.RenderParams | None = None,
+             key: jax.Array | None = None) -> render_lib.Frame:
+    """Renders the Kinect view: RGB uint8 [H, W, 3], depth, geom and object ids."""
+    return self.renderer(state.data.geom_xpos, state.data.geom_xmat, params, key)

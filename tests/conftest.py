@@ -1,0 +1,49 @@
+"""Shared fixtures: one tiny world and its jitted, vmapped functions, compiled once.
+
+XLA compiles of MJX code take tens of seconds on a CPU, so every test that runs the world
+uses the session-scoped functions below with one batch shape (BATCH worlds). JAX's
+persistent compilation cache (in .jax_cache/) makes reruns faster still.
+"""
+
+import os
+import pathlib
+
+import jax
+import pytest
+
+from poke_jax.configs import default
+from poke_jax.sim import actions
+from poke_jax.sim import world as world_lib
+
+BATCH = 16
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+jax.config.update('jax_compilation_cache_dir', os.environ.get('JAX_CACHE_DIR', str(ROOT / '.jax_cache')))
+jax.config.update('jax_persistent_cache_min_compile_time_secs', 1.0)
+
+
+@pytest.fixture(scope='session')
+def tiny_config():
+  return default.get_config('tiny')
+
+
+@pytest.fixture(scope='session')
+def world(tiny_config):
+  return world_lib.PokeWorld(tiny_config.sim, tiny_config.render)
+
+
+@pytest.fixture(scope='session')
+def fns(world):
+  """jit(vmap(...)) of the world's pure functions, for batches of BATCH worlds."""
+  def random_pokes(state, key):
+    keys = jax.random.split(key, BATCH)
+    return jax.vmap(actions.random_object_poke, (None, 0, 0))(world, state, keys)
+
+  return dict(
+      reset=jax.jit(jax.vmap(world.reset)),
+      place=jax.jit(jax.vmap(world.place)),
+      poke=jax.jit(jax.vmap(world.poke)),
+      render=jax.jit(jax.vmap(world.render)),
+      random_pokes=jax.jit(random_pokes),
+      pose=jax.jit(jax.vmap(world.object_pose)),
+  )
