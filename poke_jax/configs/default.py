@@ -13,6 +13,7 @@ def sim_config() -> ml_collections.ConfigDict:
   return ml_collections.ConfigDict(dict(
       assets_dir='',                # '' is the repository's assets/ folder.
       objects='train',              # 'train', 'novel', 'all' or comma-separated names.
+      pool_size=4,                  # Objects per compiled world (see scene.object_pools).
       num_objects=3,                # Most objects standing in the arena per scene.
       min_objects=1,
       max_geom_pairs=-1,            # MJX broad-phase cap per collision group (-1: off).

@@ -155,6 +155,18 @@ class Renderer:
     dirs = dirs / jnp.linalg.norm(dirs, axis=-1, keepdims=True)
     return jnp.broadcast_to(params.cam_pos, dirs.shape), dirs
 
+  def project(self, points: jax.Array, params: RenderParams | None = None) -> jax.Array:
+    """Pixel coordinates [..., 2] as (row, col) of world points [..., 3], inverse of `pixel_rays`.
+
+    Pixel centres sit at integer coordinates; points behind the camera give nonsense.
+    """
+    params = self.default_params() if params is None else params
+    local = (points - params.cam_pos) @ params.cam_mat
+    tan = np.tan(self.fovy / 2)
+    x = local[..., 0] / -local[..., 2] / (tan * self.width / self.height)
+    y = local[..., 1] / -local[..., 2] / tan
+    return jnp.stack([(1 - y) * self.height / 2 - 0.5, (x + 1) * self.width / 2 - 0.5], -1)
+
   def _albedo(self, params, geom, point):
     base = params.geom_rgb[jnp.maximum(geom, 0)]
     tex_id = jnp.asarray(self._geom_tex)[jnp.maximum(geom, 0)]

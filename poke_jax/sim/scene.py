@@ -69,6 +69,21 @@ def resolve_objects(objects: str | Sequence[str],
   return names
 
 
+def object_pools(names: Sequence[str], pool_size: int) -> tuple[tuple[str, ...], ...]:
+  """Splits an object set into the pools that one compiled world each holds.
+
+  MJX runs a separate narrow-phase kernel for every pair of distinct meshes and has no
+  dynamic broad phase, so a world's cost grows with the square of its pool, whether the
+  objects stand in the arena or are parked. Large object sets are therefore split into
+  consecutive chunks of `pool_size` (the last may be shorter); `pool_size <= 0` keeps one
+  pool of everything.
+  """
+  names = tuple(names)
+  if pool_size <= 0 or pool_size >= len(names):
+    return (names,)
+  return tuple(names[i:i + pool_size] for i in range(0, len(names), pool_size))
+
+
 def _load_spec(path: pathlib.Path) -> mujoco.MjSpec:
   if not path.is_file():
     raise FileNotFoundError(f'asset not found: {path}')

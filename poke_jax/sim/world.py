@@ -49,19 +49,33 @@ def yaw_from_quat(quat: jax.Array) -> jax.Array:
   return jnp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def num_pools(sim: ml_collections.ConfigDict) -> int:
+  """How many object pools (compiled worlds) `sim.objects` splits into."""
+  names = scene.resolve_objects(sim.objects, sim.assets_dir or scene.ASSETS_DIR)
+  return len(scene.object_pools(names, sim.pool_size))
+
+
 class PokeWorld:
   """A compiled arena with a pool of objects, and the pure functions that act on it."""
 
-  def __init__(self, sim: ml_collections.ConfigDict, render: ml_collections.ConfigDict):
+  def __init__(self, sim: ml_collections.ConfigDict, render: ml_collections.ConfigDict,
+               pool: int = 0):
+    """Compiles the world holding object pool `pool` of `sim.objects` (see `num_pools`)."""
     self.config = sim
-    self.object_names = scene.resolve_objects(sim.objects, sim.assets_dir or scene.ASSETS_DIR)
+    pools = scene.object_pools(
+        scene.resolve_objects(sim.objects, sim.assets_dir or scene.ASSETS_DIR), sim.pool_size)
+    if not 0 <= pool < len(pools):
+      raise ValueError(f'object pool {pool} does not exist: {sim.objects!r} with pool_size='
+                       f'{sim.pool_size} has pools 0..{len(pools) - 1}')
+    self.pool = pool
+    self.object_names = pools[pool]
     self.num_slots = len(self.object_names)
     if not 1 <= sim.min_objects <= sim.num_objects:
       raise ValueError(f'sim.min_objects={sim.min_objects} and sim.num_objects='
                        f'{sim.num_objects} must satisfy 1 <= min_objects <= num_objects')
     if sim.num_objects > self.num_slots:
       raise ValueError(f'sim.num_objects={sim.num_objects} exceeds the {self.num_slots} '
-                       f'objects of the pool {sim.objects!r}')
+                       f'objects of pool {pool} ({", ".join(self.object_names)})')
     self.mj_model = scene.build_model(self.object_names, sim.assets_dir or scene.ASSETS_DIR,
                                       sim.max_geom_pairs)
     m = self.mj_model

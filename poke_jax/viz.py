@@ -1,0 +1,50 @@
+"""Pictures of the world: image grids with pokes drawn as arrows, and PNG writing.
+
+Host-side numpy/OpenCV helpers shared by the entry points and notebooks.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+ARROW_RGB = (255, 40, 40)
+
+
+def upscale(image: np.ndarray, scale: int) -> np.ndarray:
+  """Nearest-neighbour enlargement of an [H, W, 3] image, keeping pixels crisp."""
+  return np.repeat(np.repeat(image, scale, 0), scale, 1) if scale > 1 else image
+
+
+def draw_arrow(image: np.ndarray, start_rc: np.ndarray, end_rc: np.ndarray, scale: int = 1,
+               rgb: Sequence[int] = ARROW_RGB) -> np.ndarray:
+  """Draws an arrow between pixel coordinates (row, col) of the unscaled image."""
+  out = np.ascontiguousarray(image).copy()
+  to_xy = lambda rc: (int(round((rc[1] + 0.5) * scale)), int(round((rc[0] + 0.5) * scale)))
+  thickness = max(1, image.shape[0] // 128)
+  cv2.arrowedLine(out, to_xy(start_rc), to_xy(end_rc), tuple(int(c) for c in rgb), thickness,
+                  cv2.LINE_AA, tipLength=0.25)
+  return out
+
+
+def grid(images: Sequence[np.ndarray], columns: int, pad: int = 2,
+         fill: int = 255) -> np.ndarray:
+  """Tiles equally sized [H, W, 3] images into rows of `columns`."""
+  h, w = images[0].shape[:2]
+  rows = -(-len(images) // columns)
+  out = np.full((rows * (h + pad) + pad, columns * (w + pad) + pad, 3), fill, np.uint8)
+  for i, im in enumerate(images):
+    r, c = divmod(i, columns)
+    out[pad + r * (h + pad):pad + r * (h + pad) + h, pad + c * (w + pad):pad + c * (w + pad) + w] = im
+  return out
+
+
+def write_png(path: str | pathlib.Path, rgb: np.ndarray) -> pathlib.Path:
+  """Writes an RGB uint8 image; raises OSError if it cannot be written."""
+  path = pathlib.Path(path)
+  if not cv2.imwrite(str(path), cv2.cvtColor(np.asarray(rgb, np.uint8), cv2.COLOR_RGB2BGR)):
+    raise OSError(f'could not write {path}')
+  return path
