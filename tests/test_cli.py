@@ -1,0 +1,62 @@
+"""Entry points: they write what they say, and bad input is a one-line error, exit 1."""
+
+import os
+import pathlib
+import subprocess
+import sys
+
+import cv2
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+TINY = f'--config={ROOT}/poke_jax/configs/default.py:tiny'
+
+
+def _run(module, *args):
+  env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(ROOT / '.jax_cache'))
+  return subprocess.run([sys.executable, '-m', f'poke_jax.experiments.{module}', *args],
+                        capture_output=True, text=True, cwd=ROOT, env=env, timeout=900)
+
+
+def _error_lines(result):
+  return [l for l in result.stderr.splitlines() if l.startswith('error:')]
+
+
+def test_show_world_writes_pictures(tmp_path):
+  result = _run('show_world', TINY, '--workdir', str(tmp_path))
+  assert result.returncode == 0, result.stderr[-2000:]
+  pokes = cv2.imread(str(tmp_path / 'world_pokes.png'))
+  overview = cv2.imread(str(tmp_path / 'world_overview.png'))
+  assert pokes is not None and overview is not None
+  assert pokes.shape[0] > 200 and pokes.std() > 10 and overview.std() > 10
+
+
+def test_workdir_that_is_a_file(tmp_path):
+  path = tmp_path / 'taken'
+  path.write_text('keep me')
+  result = _run('show_world', TINY, '--workdir', str(path))
+  assert result.returncode == 1
+  assert _error_lines(result) == [f'error: workdir {path} exists and is not a directory']
+  assert path.read_text() == 'keep me'
+
+
+def test_unknown_object(tmp_path):
+  result = _run('show_world', TINY, '--config.sim.objects=cube,teapot',
+                '--workdir', str(tmp_path))
+  assert result.returncode == 1
+  [line] = _error_lines(result)
+  assert 'teapot' in line
+  assert not list(tmp_path.iterdir())
+
+
+def test_mistyped_config_field(tmp_path):
+  result = _run('show_world', TINY, '--config.sim.num_objcts=2', '--workdir', str(tmp_path))
+  assert result.returncode != 0
+  assert 'num_objcts' in result.stderr
+
+
+@pytest.mark.parametrize('flag', ['--batch=0', '--repeats=-1'])
+def test_benchmark_rejects_bad_sizes(flag):
+  result = _run('benchmark', TINY, flag)
+  assert result.returncode == 1
+  assert _error_lines(result) == ['error: --batch and --repeats must be positive']

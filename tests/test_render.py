@@ -1,0 +1,123 @@
+"""The JAX renderer agrees with MuJoCo's C ray caster and behaves as configured."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+from conftest import BATCH
+from poke_jax.sim import render as render_lib
+
+
+def _c_pose(world, qpos):
+  """MuJoCo C kinematics for one world's qpos."""
+  d = mujoco.MjData(world.mj_model)
+  d.qpos[:] = np.asarray(qpos, np.float64)
+  mujoco.mj_forward(world.mj_model, d)
+  return d
+
+
+def _mj_rays(world, d, renderer, params):
+  """mj_multiRay through the renderer's pixel rays: (geom ids, distances)."""
+  origins, dirs = (np.asarray(x, np.float64) for x in renderer.pixel_rays(params))
+  n = len(dirs)
+  geomgroup = np.zeros(6, np.uint8)
+  geomgroup[[0, 1, 4]] = 1
+  geom = np.zeros(n, np.int32)
+  dist = np.zeros(n, np.float64)
+  mujoco.mj_multiRay(world.mj_model, d, origins[0], dirs.reshape(-1), geomgroup, 1, -1, geom,
+                     dist, None, n, 1e3)
+  return geom, dist
+
+
+@pytest.fixture(scope='module')
+def scenes(fns):
+  state = fns['reset'](jax.random.split(jax.random.key(5), BATCH))
+  state = fns['poke'](state, fns['random_pokes'](state, jax.random.key(6)))
+  return state
+
+
+@pytest.mark.parametrize('size', [32, 64])
+def test_agrees_with_mj_ray(world, scenes, size):
+  renderer = render_lib.Renderer(world.mj_model, 'kinect', size, size,
+                                 geom_object=world.geom_object)
+  render = jax.jit(renderer)
+  params = renderer.default_params()
+  same, total, depth_errors = 0, 0, []
+  for b in range(3):
+    d = _c_pose(world, scenes.data.qpos[b])
+    frame = render(jnp.asarray(d.geom_xpos, jnp.float32),
+                   jnp.asarray(d.geom_xmat.reshape(-1, 3, 3), jnp.float32))
+    geom, dist = _mj_rays(world, d, renderer, params)
+    ours = np.asarray(frame.geom_id).reshape(-1)
+    ours_dist = np.asarray(frame.distance).reshape(-1)
+    same += np.sum(ours == geom)
+    total += len(geom)
+    both = (ours == geom) & (geom >= 0)
+    depth_errors.append(np.abs(ours_dist[both] - dist[both]))
+  errors = np.concatenate(depth_errors)
+  assert same / total >= 0.99, same / total
+  assert np.quantile(errors, 0.999) < 1e-3 and np.median(errors) < 1e-4, errors.max()
+
+
+def test_depth_and_ids_are_consistent(world, fns, scenes):
+  frame = fns['render'](scenes)
+  hit = np.asarray(frame.geom_id) >= 0
+  depth = np.asarray(frame.depth)
+  assert np.all(depth[hit] > 0) and np.all(depth[~hit] == 0)
+  objects = np.asarray(frame.object_id)
+  geom_object = world.geom_object[np.maximum(np.asarray(frame.geom_id), 0)]
+  np.testing.assert_array_equal(objects, np.where(hit, geom_object, -1))
+
+
+def test_finger_is_out_of_view_after_poke(world, fns, scenes):
+  finger_geoms = [g for g in range(world.mj_model.ngeom)
+                  if world.mj_model.geom_bodyid[g] == world.mj_model.body('finger').id]
+  assert finger_geoms
+  ids = np.asarray(fns['render'](scenes).geom_id)
+  assert not np.isin(ids, finger_geoms).any()
+
+
+def test_randomization_off_is_identity_and_on_changes_image(world, scenes):
+  one = jax.tree_util.tree_map(lambda x: x[0], scenes)
+  params = world.randomized_render_params(jax.random.key(0))
+  default = world.render_params()
+  for a, b in zip(jax.tree_util.tree_leaves(params), jax.tree_util.tree_leaves(default)):
+    np.testing.assert_allclose(a, b, atol=1e-7)
+  config = render_lib.RandomizationConfig(light_angle=0.3, light_gain=0.3, color=0.2,
+                                          camera_pos=0.01, camera_angle=0.02)
+  jittered = render_lib.randomize_params(default, jax.random.key(0), config)
+  render = jax.jit(world.render)
+  base, changed = render(one, default), render(one, jittered)
+  assert np.mean(np.asarray(base.rgb) != np.asarray(changed.rgb)) > 0.2
+
+
+def test_sensor_noise(world, scenes):
+  one = jax.tree_util.tree_map(lambda x: x[0], scenes)
+  noisy = render_lib.Renderer(world.mj_model, 'kinect', 32, 32, noise_std=4.0)
+  a = noisy(one.data.geom_xpos, one.data.geom_xmat, key=jax.random.key(0))
+  b = noisy(one.data.geom_xpos, one.data.geom_xmat, key=jax.random.key(1))
+  clean = noisy(one.data.geom_xpos, one.data.geom_xmat)
+  diff = np.asarray(a.rgb, np.float32) - np.asarray(clean.rgb, np.float32)
+  assert 2.0 < diff.std() < 6.0
+  assert np.any(np.asarray(a.rgb) != np.asarray(b.rgb))
+
+
+def test_projection_inverts_pixel_rays(world):
+  renderer = world.renderer
+  origins, dirs = renderer.pixel_rays(renderer.default_params())
+  rc = np.asarray(renderer.project(origins + 0.7 * dirs))
+  rows, cols = np.divmod(np.arange(len(dirs)), renderer.width)
+  np.testing.assert_allclose(rc, np.stack([rows, cols], 1), atol=1e-3)
+
+
+@pytest.mark.parametrize('size', [(8, 64), (64, 2048)])
+def test_bad_image_size(world, size):
+  with pytest.raises(ValueError, match='image size'):
+    render_lib.Renderer(world.mj_model, 'kinect', *size)
+
+
+def test_unknown_camera(world):
+  with pytest.raises(ValueError, match="unknown camera 'webcam'"):
+    render_lib.Renderer(world.mj_model, 'webcam')

@@ -1,0 +1,79 @@
+"""The pure functions jit and vmap over a batch of worlds on CPU."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from conftest import BATCH
+from poke_jax.configs import default
+from poke_jax.sim import world as world_lib
+
+
+@pytest.fixture(scope='module')
+def rollout(fns):
+  keys = jax.random.split(jax.random.key(0), BATCH)
+  state = fns['reset'](keys)
+  action = fns['random_pokes'](state, jax.random.key(1))
+  after = fns['poke'](state, action)
+  return state, action, after
+
+
+def test_reset_poke_render_shapes_and_values(world, fns, rollout, tiny_config):
+  state, action, after = rollout
+  n = world.num_slots
+  assert state.object_mask.shape == (BATCH, n)
+  counts = np.asarray(state.object_mask).sum(1)
+  assert counts.min() >= tiny_config.sim.min_objects
+  assert counts.max() <= tiny_config.sim.num_objects
+  assert action.shape == (BATCH, 4)
+  assert np.all(np.isfinite(np.asarray(after.data.qpos)))
+  frame = fns['render'](after)
+  h, w = tiny_config.render.height, tiny_config.render.width
+  assert frame.rgb.shape == (BATCH, h, w, 3) and frame.rgb.dtype == jnp.uint8
+  assert frame.depth.shape == frame.geom_id.shape == frame.object_id.shape == (BATCH, h, w)
+  # Every present object is seen, and only present objects are.
+  seen = np.zeros((BATCH, n), bool)
+  ids = np.asarray(frame.object_id)
+  for b in range(BATCH):
+    seen[b, np.unique(ids[b][ids[b] >= 0])] = True
+  np.testing.assert_array_equal(seen, np.asarray(after.object_mask))
+
+
+def test_reset_is_deterministic_and_varied(fns):
+  keys = jax.random.split(jax.random.key(3), BATCH)
+  a, b = fns['reset'](keys), fns['reset'](keys)
+  np.testing.assert_array_equal(np.asarray(a.data.qpos), np.asarray(b.data.qpos))
+  pos, _ = fns['pose'](a)
+  xy = np.asarray(pos)[np.asarray(a.object_mask)][:, :2]
+  assert len(np.unique(np.round(xy, 4), axis=0)) == len(xy)
+
+
+def test_objects_rest_after_poke(world, rollout, tiny_config):
+  _, _, after = rollout
+  steps = np.asarray(after.num_steps)
+  cfg = tiny_config.sim
+  fixed = cfg.descend_steps + cfg.push_steps + cfg.lift_steps
+  assert np.all(steps >= fixed + cfg.min_settle_steps)
+  assert np.all(steps <= fixed + cfg.settle_steps)
+  at_rest = np.asarray(jax.vmap(world.at_rest)(after))
+  capped = steps == fixed + cfg.settle_steps
+  assert np.all(at_rest | capped)
+
+
+def test_compiled_once_for_repeated_calls(fns, rollout):
+  state, action, _ = rollout
+  before = fns['poke']._cache_size()
+  fns['poke'](state, action)
+  assert fns['poke']._cache_size() == before == 1
+
+
+def test_bad_world_config_is_a_clear_error():
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.sim.num_objects = 9
+  with pytest.raises(ValueError, match='num_objects=9 exceeds'):
+    world_lib.PokeWorld(config.sim, config.render)
+  config = default.get_config('tiny')
+  with pytest.raises(ValueError, match='pool 3 does not exist'):
+    world_lib.PokeWorld(config.sim, config.render, pool=3)
