@@ -12,7 +12,7 @@ import jax
 import pytest
 
 from poke_jax.configs import default
-from poke_jax.sim import actions
+from poke_jax.sim import probes
 from poke_jax.sim import world as world_lib
 
 BATCH = 16
@@ -35,15 +35,4 @@ def world(tiny_config):
 @pytest.fixture(scope='session')
 def fns(world):
   """jit(vmap(...)) of the world's pure functions, for batches of BATCH worlds."""
-  def random_pokes(state, key):
-    keys = jax.random.split(key, BATCH)
-    return jax.vmap(actions.random_object_poke, (None, 0, 0))(world, state, keys)
-
-  return dict(
-      reset=jax.jit(jax.vmap(world.reset)),
-      place=jax.jit(jax.vmap(world.place)),
-      poke=jax.jit(jax.vmap(world.poke)),
-      render=jax.jit(jax.vmap(world.render)),
-      random_pokes=jax.jit(random_pokes),
-      pose=jax.jit(jax.vmap(world.object_pose)),
-  )
+  return probes.batched(world)

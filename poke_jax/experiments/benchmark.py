@@ -17,7 +17,7 @@ import numpy as np
 from absl import flags
 
 from poke_jax.experiments import cli
-from poke_jax.sim import actions
+from poke_jax.sim import probes
 from poke_jax.sim import world as world_lib
 
 BENCHMARKS = ('world',)
@@ -39,18 +39,16 @@ def _timed(fn, *args):
 def benchmark_world(config, batch: int, repeats: int, pool: int = 0) -> dict[str, float]:
   """Times reset, poke and render for `batch` worlds; returns the measured rates."""
   world = world_lib.PokeWorld(config.sim, config.render, pool)
-  reset = jax.jit(jax.vmap(world.reset))
-  poke = jax.jit(jax.vmap(world.poke))
-  render = jax.jit(jax.vmap(world.render))
-  sample = jax.jit(jax.vmap(lambda s, k: actions.random_object_poke(world, s, k)))
+  fns = probes.batched(world)
+  reset, poke, render = fns['reset'], fns['poke'], fns['render']
   keys = jax.random.split(jax.random.key(config.seed), batch)
   state, t_reset_compile = _timed(reset, keys)
-  action = sample(state, keys)
+  action = fns['random_pokes'](state, keys[0])
   _, t_poke_compile = _timed(poke, state, action)
   _, t_render_compile = _timed(render, state)
   poke_times, steps, render_times = [], 0, []
   for r in range(repeats):
-    action = sample(state, jax.random.split(jax.random.key(r + 1), batch))
+    action = fns['random_pokes'](state, jax.random.key(r + 1))
     state, t = _timed(poke, state, action)
     poke_times.append(t)
     steps += int(np.sum(state.num_steps))
@@ -60,7 +58,7 @@ def benchmark_world(config, batch: int, repeats: int, pool: int = 0) -> dict[str
   return {
       'batch': batch,
       'devices': str(jax.devices()[0].platform),
-      'compile_s (reset, poke, render)': (t_reset_compile, t_poke_compile, t_render_compile),
+      'first_call_s incl. compile (reset, poke, render)': (t_reset_compile, t_poke_compile, t_render_compile),
       'physics_steps_per_s': steps / poke_time,
       'pokes_per_s': batch * repeats / poke_time,
       'images_per_s': batch * repeats / render_time,

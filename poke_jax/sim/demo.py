@@ -14,7 +14,7 @@ import ml_collections
 import numpy as np
 
 from poke_jax import viz
-from poke_jax.sim import actions
+from poke_jax.sim import probes
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
 
@@ -29,18 +29,15 @@ def poke_rollout(world: world_lib.PokeWorld, key: jax.Array, num_worlds: int,
     (frames, actions, states): frames[k] is the batch Frame before poke k (k = num_pokes
     is the last after-image), actions[k] the [B, 4] poke, states[k] the State.
   """
-  reset = jax.jit(jax.vmap(world.reset))
-  poke = jax.jit(jax.vmap(world.poke))
-  render = jax.jit(jax.vmap(world.render))
-  sample = jax.jit(jax.vmap(lambda s, k: actions.random_object_poke(world, s, k)))
+  fns = probes.batched(world)
   k_reset, k_poke = jax.random.split(key)
-  state = reset(jax.random.split(k_reset, num_worlds))
-  frames, acts, states = [render(state)], [], [state]
+  state = fns['reset'](jax.random.split(k_reset, num_worlds))
+  frames, acts, states = [fns['render'](state)], [], [state]
   for k in jax.random.split(k_poke, num_pokes):
-    a = sample(state, jax.random.split(k, num_worlds))
-    state = poke(state, a)
+    a = fns['random_pokes'](state, k)
+    state = fns['poke'](state, a)
     acts.append(a)
-    frames.append(render(state))
+    frames.append(fns['render'](state))
     states.append(state)
   return frames, acts, states
 
