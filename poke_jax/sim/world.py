@@ -43,6 +43,21 @@ def poke_endpoints(action: jax.Array) -> tuple[jax.Array, jax.Array]:
   return p - 0.5 * length * u, p + 0.5 * length * u
 
 
+def finger_targets(sim: ml_collections.ConfigDict, p1: jax.Array, p2: jax.Array) -> jax.Array:
+  """The finger servo targets [T, 3] of a poke, one per physics step: descend at p1 from
+  the hover height to the poke height, push in a straight line to p2, lift."""
+  n_down, n_push, n_up = sim.descend_steps, sim.push_steps, sim.lift_steps
+  hover, low = sim.hover_height, sim.poke_height
+  t = jnp.arange(n_down + n_push + n_up)
+  s_down = jnp.clip((t + 1) / n_down, 0, 1)
+  s_push = jnp.clip((t + 1 - n_down) / n_push, 0, 1)
+  s_up = jnp.clip((t + 1 - n_down - n_push) / n_up, 0, 1)
+  z = jnp.where(t < n_down, hover + (low - hover) * s_down,
+                jnp.where(t < n_down + n_push, low, low + (hover - low) * s_up))
+  xy = p1 + (p2 - p1) * s_push[:, None]
+  return jnp.concatenate([xy, z[:, None]], -1)
+
+
 def yaw_from_quat(quat: jax.Array) -> jax.Array:
   """Heading (rotation about world z) of [..., 4] wxyz quaternions."""
   w, x, y, z = (quat[..., i] for i in range(4))
@@ -147,8 +162,12 @@ class PokeWorld:
 
   # ---- the three pure functions ------------------------------------------------------
 
-  def reset(self, key: jax.Array) -> State:
-    """A new scene: min_objects..num_objects random objects of the pool at random poses."""
+  def sample_scene(self, key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Random scene layout: which slots stand (mask [N]), where (xy [N, 2]), heading [N].
+
+    min_objects..num_objects random objects of the pool, at random spots that keep clear
+    of the walls and of each other; shared by both physics backends.
+    """
     cfg = self.config
     k_num, k_order, k_yaw, k_xy = jax.random.split(key, 4)
     num = jax.random.randint(k_num, (), cfg.min_objects, cfg.num_objects + 1)
@@ -167,17 +186,25 @@ class PokeWorld:
       xy = xy.at[i].set(cand[jnp.argmax(ok)])
       placed = placed.at[i].set(mask[i])
     yaw = jax.random.uniform(k_yaw, (self.num_slots,), minval=-jnp.pi, maxval=jnp.pi)
-    return self.place(mask, xy, yaw)
+    return mask, xy, yaw
+
+  def reset(self, key: jax.Array) -> State:
+    """A new scene (see `sample_scene`), settled until at rest."""
+    return self.place(*self.sample_scene(key))
+
+  def initial_qpos(self, mask: jax.Array, xy: jax.Array, yaw: jax.Array) -> jax.Array:
+    """qpos [nq] of a scene before settling: objects 1 mm above the table."""
+    quat = jnp.stack([jnp.cos(yaw / 2), 0 * yaw, 0 * yaw, jnp.sin(yaw / 2)], -1)
+    pose = jnp.concatenate([xy, jnp.full((self.num_slots, 1), 1e-3), quat], -1)
+    return jnp.asarray(self.mj_model.qpos0).at[self.qpos_adr[:, None] + np.arange(7)].set(pose)
 
   def place(self, mask: jax.Array, xy: jax.Array, yaw: jax.Array) -> State:
     """A scene with object slots `mask` [N] standing at `xy` [N, 2] with headings `yaw` [N].
 
     Objects are dropped from 1 mm and simulated until at rest; absent slots are parked.
     """
-    quat = jnp.stack([jnp.cos(yaw / 2), 0 * yaw, 0 * yaw, jnp.sin(yaw / 2)], -1)
-    pose = jnp.concatenate([xy, jnp.full((self.num_slots, 1), 1e-3), quat], -1)
     data = mjx.make_data(self.mjx_model)
-    qpos = data.qpos.at[self.qpos_adr[:, None] + np.arange(7)].set(pose)
+    qpos = self.initial_qpos(mask, xy, yaw).astype(data.qpos.dtype)
     data = self._pin(data.replace(qpos=qpos), mask, jnp.asarray(self.config.retract))
     data, steps = self._settle(data, mask)
     return State(data=mjx.kinematics(self.mjx_model, data), object_mask=mask, num_steps=steps)
@@ -187,22 +214,12 @@ class PokeWorld:
     cfg = self.config
     p1, p2 = poke_endpoints(action)
     n_down, n_push, n_up = cfg.descend_steps, cfg.push_steps, cfg.lift_steps
-    hover, low = cfg.hover_height, cfg.poke_height
-    data = self._pin(state.data, state.object_mask, jnp.append(p1, hover))
+    data = self._pin(state.data, state.object_mask, jnp.append(p1, cfg.hover_height))
 
-    def finger_target(t):
-      s_down = jnp.clip((t + 1) / n_down, 0, 1)
-      s_push = jnp.clip((t + 1 - n_down) / n_push, 0, 1)
-      s_up = jnp.clip((t + 1 - n_down - n_push) / n_up, 0, 1)
-      z = jnp.where(t < n_down, hover + (low - hover) * s_down,
-                    jnp.where(t < n_down + n_push, low, low + (hover - low) * s_up))
-      return jnp.append(p1 + (p2 - p1) * s_push, z)
+    def step(d, target):
+      return mjx.step(self.mjx_model, d.replace(ctrl=target)), None
 
-    def step(d, t):
-      d = d.replace(ctrl=finger_target(t))
-      return mjx.step(self.mjx_model, d), None
-
-    data, _ = jax.lax.scan(step, data, jnp.arange(n_down + n_push + n_up))
+    data, _ = jax.lax.scan(step, data, finger_targets(cfg, p1, p2))
     data = self._pin(data, state.object_mask, jnp.asarray(cfg.retract))
     data, steps = self._settle(data, state.object_mask)
     return State(data=mjx.kinematics(self.mjx_model, data), object_mask=state.object_mask,
