@@ -48,3 +48,35 @@ def write_png(path: str | pathlib.Path, rgb: np.ndarray) -> pathlib.Path:
   if not cv2.imwrite(str(path), cv2.cvtColor(np.asarray(rgb, np.uint8), cv2.COLOR_RGB2BGR)):
     raise OSError(f'could not write {path}')
   return path
+
+
+def caption(image: np.ndarray, lines: Sequence[str], rgb: Sequence[int] = (255, 255, 255)) -> np.ndarray:
+  """Writes small text lines at the top-left of an image (with a dark outline)."""
+  out = np.ascontiguousarray(image).copy()
+  scale = max(0.3, image.shape[0] / 600)
+  for i, text in enumerate(lines):
+    org = (3, int(12 * scale / 0.4) * (i + 1))
+    cv2.putText(out, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA)
+    cv2.putText(out, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, tuple(rgb), 1, cv2.LINE_AA)
+  return out
+
+
+def histogram(values: np.ndarray, bins: int | np.ndarray, title: str, height: int = 200,
+              width: int = 320) -> np.ndarray:
+  """A bar chart of `np.histogram(values, bins)` as an RGB image, with title and range."""
+  counts, edges = np.histogram(values, bins)
+  out = np.full((height, width, 3), 255, np.uint8)
+  top, bottom, left, right = 30, height - 25, 10, width - 10
+  peak = max(counts.max(), 1)
+  bar = (right - left) / len(counts)
+  for i, c in enumerate(counts):
+    x0, x1 = int(left + i * bar), int(left + (i + 1) * bar) - 1
+    y0 = int(bottom - (bottom - top) * c / peak)
+    cv2.rectangle(out, (x0, y0), (max(x0, x1), bottom), (60, 110, 200), -1)
+  cv2.putText(out, title, (left, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+  for x, text in ((left, f'{edges[0]:.3g}'), (right - 40, f'{edges[-1]:.3g}')):
+    cv2.putText(out, text, (x, height - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1,
+                cv2.LINE_AA)
+  cv2.putText(out, f'max {peak}', (right - 70, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (80, 80, 80),
+              1, cv2.LINE_AA)
+  return out

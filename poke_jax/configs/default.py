@@ -46,12 +46,31 @@ def render_config() -> ml_collections.ConfigDict:
   ))
 
 
+def data_config() -> ml_collections.ConfigDict:
+  """Random-poke dataset synthesis (`python -m poke_jax.experiments.generate`)."""
+  return ml_collections.ConfigDict(dict(
+      backend='auto',               # 'mjx', 'mujoco' (C engine) or 'auto' (GPU: mjx, CPU: mujoco).
+      num_pokes=100_000,            # Pairs over all splits (rounded up to whole episodes).
+      pokes_per_episode=10,         # K pokes in a row per scene.
+      validation_fraction=0.05,     # Of the episodes (scenes), held out.
+      test_fraction=0.05,
+      batch_size=256,               # Episodes simulated together.
+      num_threads=0,                # C engine threads (0: all cores).
+      no_poke_fraction=0.05,        # Steps that execute nothing, labelled no_poke.
+      moved_threshold=0.01,         # m: a poke "moved" something if an object moved this far.
+      location_grid=20,             # Label bins, as in the paper.
+      angle_bins=36,
+      length_bins=10,
+  ))
+
+
 def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
   config = ml_collections.ConfigDict()
   config.variant = variant
   config.seed = 0
   config.sim = sim_config()
   config.render = render_config()
+  config.data = data_config()
   config.demo = ml_collections.ConfigDict(dict(num_worlds=8, num_pokes=2))
   if variant == 'default':
     pass
@@ -63,6 +82,10 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.render.height = config.render.width = 32
     config.demo.num_worlds = 2
     config.demo.num_pokes = 1
+    config.data.num_pokes = 96
+    config.data.pokes_per_episode = 3
+    config.data.batch_size = 16
+    config.data.no_poke_fraction = 0.1
   else:
     raise ValueError(f'unknown config variant {variant!r}: choose default or tiny')
   config.lock()

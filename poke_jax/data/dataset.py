@@ -1,0 +1,207 @@
+"""The poke dataset as a TFDS builder (array_record, no TensorFlow needed).
+
+  builder = dataset.builder(config, data_dir)       # DIR/data
+  builder.download_and_prepare()                    # simulates; atomic on completion
+  source = tfds.data_source('poke_dataset', data_dir=data_dir)   # random access
+
+Splits are by episode, so validation and test hold scenes that train never saw; episode e
+uses object pool e % num_pools. The config the dataset was built from is stored in its
+metadata; `check_existing` refuses to mix datasets of different configs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+import time
+
+import ml_collections
+import numpy as np
+import tensorflow_datasets as tfds
+import tqdm
+
+from poke_jax.data import collect
+from poke_jax.sim import world as world_lib
+
+NAME = 'poke_dataset'
+SPLITS = ('train', 'validation', 'test')
+
+
+def episode_splits(config) -> dict[str, np.ndarray]:
+  """Episode ids of each split: train first, then validation, then test."""
+  d = config.data
+  if d.num_pokes <= 0 or d.pokes_per_episode <= 0:
+    raise ValueError(f'data.num_pokes={d.num_pokes} and data.pokes_per_episode='
+                     f'{d.pokes_per_episode} must be positive')
+  episodes = math.ceil(d.num_pokes / d.pokes_per_episode)
+  n_val = max(1, round(d.validation_fraction * episodes)) if d.validation_fraction > 0 else 0
+  n_test = max(1, round(d.test_fraction * episodes)) if d.test_fraction > 0 else 0
+  n_train = episodes - n_val - n_test
+  if n_train <= 0:
+    raise ValueError(f'{episodes} episodes leave none for training after the held-out splits')
+  ids = np.arange(episodes)
+  return dict(train=ids[:n_train], validation=ids[n_train:n_train + n_val],
+              test=ids[n_train + n_val:])
+
+
+def features(config) -> tfds.features.FeaturesDict:
+  h, w, k = config.render.height, config.render.width, config.sim.num_objects
+  T, S = tfds.features.Tensor, tfds.features.Scalar
+  return tfds.features.FeaturesDict({
+      'image_before': T(shape=(h, w, 3), dtype=np.uint8),
+      'image_after': T(shape=(h, w, 3), dtype=np.uint8),
+      'location_bin': S(dtype=np.int32),
+      'angle_bin': S(dtype=np.int32),
+      'length_bin': S(dtype=np.int32),
+      'no_poke': S(dtype=np.bool_),
+      'poke': T(shape=(4,), dtype=np.float32),
+      'poke_pixel': T(shape=(2,), dtype=np.float32),
+      'object_pos_before': T(shape=(k, 3), dtype=np.float32),
+      'object_pos_after': T(shape=(k, 3), dtype=np.float32),
+      'object_quat_before': T(shape=(k, 4), dtype=np.float32),
+      'object_quat_after': T(shape=(k, 4), dtype=np.float32),
+      'object_id': T(shape=(k,), dtype=np.int32),
+      'object_mask': T(shape=(k,), dtype=np.bool_),
+      'episode_id': S(dtype=np.int64),
+      'step': S(dtype=np.int32),
+      'pool': S(dtype=np.int32),
+  })
+
+
+def config_fingerprint(config) -> str:
+  """The parts of the config that determine the dataset, as canonical JSON."""
+  return json.dumps(dict(seed=config.seed, sim=config.sim.to_dict(),
+                         render=config.render.to_dict(),
+                         data={k: v for k, v in config.data.to_dict().items()
+                               if k not in ('batch_size', 'num_threads')}),
+                    sort_keys=True, default=list)
+
+
+def resolve_backend(config) -> str:
+  backend = config.data.backend
+  if backend == 'auto':
+    return collect.default_backend()
+  if backend not in collect.BACKENDS:
+    raise ValueError(f'unknown data.backend {backend!r}: choose auto, mjx or mujoco')
+  return backend
+
+
+class Stats:
+  """Running outcome statistics of generated pokes."""
+
+  def __init__(self, moved_threshold: float):
+    self.threshold = moved_threshold
+    self.pokes = self.moved = 0
+    self.translation = self.rotation = 0.0
+
+  def add(self, ex):
+    if ex['no_poke']:
+      return
+    m = ex['object_mask']
+    shift = np.linalg.norm(ex['object_pos_after'] - ex['object_pos_before'], axis=-1)[m]
+    dot = np.abs(np.sum(ex['object_quat_after'] * ex['object_quat_before'], -1))[m]
+    turn = 2 * np.arccos(np.clip(dot, 0, 1))
+    self.pokes += 1
+    self.moved += bool(np.any(shift > self.threshold))
+    self.translation += float(shift.max(initial=0.0))
+    self.rotation += float(turn.max(initial=0.0))
+
+  def summary(self, seconds: float, total: int) -> str:
+    n = max(self.pokes, 1)
+    return (f'{total} pairs ({self.pokes} pokes, {total - self.pokes} no-poke) in {seconds:.1f} s, '
+            f'{total / max(seconds, 1e-9):.1f} pairs/s; {100 * self.moved / n:.1f}% of pokes moved '
+            f'an object > {100 * self.threshold:g} cm; per poke, most-moved object: mean '
+            f'translation {100 * self.translation / n:.2f} cm, mean rotation '
+            f'{np.degrees(self.rotation / n):.1f} deg')
+
+
+class PokeDataset(tfds.core.GeneratorBasedBuilder):
+  """Random pokes: (image_before, image_after, poke) with labels and ground truth."""
+
+  VERSION = tfds.core.Version('1.0.0')
+  RELEASE_NOTES = {'1.0.0': 'First release.'}
+
+  def __init__(self, poke_config: ml_collections.ConfigDict | None = None, **kwargs):
+    """`poke_config` None (as from `tfds.data_source`) reads it from the built dataset."""
+    if poke_config is None:
+      poke_config = stored_config(kwargs.get('data_dir') or tfds.core.constants.DATA_DIR)
+    self._poke_config = poke_config
+    self._backend = resolve_backend(poke_config)
+    self.stats = Stats(poke_config.data.moved_threshold)
+    self._collectors = {}
+    super().__init__(file_format='array_record', **kwargs)
+
+  def _info(self) -> tfds.core.DatasetInfo:
+    return self.dataset_info_from_configs(
+        features=features(self._poke_config),
+        metadata=tfds.core.MetadataDict(config=config_fingerprint(self._poke_config)),
+        description=__doc__)
+
+  def _split_generators(self, dl_manager):
+    del dl_manager
+    return {name: self._generate_examples(name, ids)
+            for name, ids in episode_splits(self._poke_config).items() if len(ids)}
+
+  def _generate_examples(self, split, episode_ids):
+    cfg = self._poke_config
+    pools = world_lib.num_pools(cfg.sim)
+    bar = tqdm.tqdm(total=len(episode_ids) * cfg.data.pokes_per_episode,
+                    desc=f'simulating {split} ({self._backend})', unit='pair')
+    for pool in range(pools):
+      ids = episode_ids[episode_ids % pools == pool]
+      if not len(ids):
+        continue
+      if pool not in self._collectors:
+        self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
+      collector = self._collectors[pool]
+      for start in range(0, len(ids), cfg.data.batch_size):
+        for ex in collector.episodes(ids[start:start + cfg.data.batch_size]):
+          self.stats.add(ex)
+          bar.update()
+          yield f'{ex["episode_id"]}_{ex["step"]}', ex
+    bar.close()
+
+
+def builder(config, data_dir: str | pathlib.Path) -> PokeDataset:
+  return PokeDataset(config, data_dir=str(data_dir))
+
+
+def check_existing(config, data_dir: pathlib.Path) -> bool:
+  """True if a complete dataset of this config exists; raises if one of another does."""
+  version_dir = data_dir / NAME / str(PokeDataset.VERSION)
+  if not (version_dir / 'dataset_info.json').is_file():
+    return False
+  meta = version_dir / 'metadata.json'
+  stored = json.loads(meta.read_text()).get('config') if meta.is_file() else None
+  if stored != config_fingerprint(config):
+    raise FileExistsError(f'{version_dir} holds a dataset built with a different config; '
+                          f'use another --workdir or delete it')
+  return True
+
+
+def generate(config, data_dir: pathlib.Path) -> str:
+  """Builds the dataset into `data_dir` unless it is complete; returns a summary line."""
+  data_dir = pathlib.Path(data_dir)
+  episode_splits(config)  # Validates sizes before anything is written.
+  if check_existing(config, data_dir):
+    return f'dataset already complete at {data_dir / NAME}'
+  b = builder(config, data_dir)
+  start = time.perf_counter()
+  b.download_and_prepare()
+  seconds = time.perf_counter() - start
+  total = sum(s.num_examples for s in b.info.splits.values())
+  return b.stats.summary(seconds, total)
+
+
+def stored_config(data_dir: str | pathlib.Path):
+  """The config a complete dataset in `data_dir` was built with (as a ConfigDict)."""
+  meta = pathlib.Path(data_dir) / NAME / str(PokeDataset.VERSION) / 'metadata.json'
+  if not meta.is_file():
+    raise FileNotFoundError(f'no complete poke dataset in {data_dir} (run generate first)')
+  return ml_collections.ConfigDict(json.loads(json.loads(meta.read_text())['config']))
+
+
+def load(data_dir: str | pathlib.Path):
+  """Random-access sources of every split: {'train': ..., 'validation': ..., 'test': ...}."""
+  return tfds.data_source(NAME, data_dir=str(data_dir))
