@@ -22,6 +22,7 @@ import tensorflow_datasets as tfds
 import tqdm
 
 from poke_jax.data import collect
+from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
 
 NAME = 'poke_dataset'
@@ -180,10 +181,22 @@ def check_existing(config, data_dir: pathlib.Path) -> bool:
   return True
 
 
+def validate(config) -> None:
+  """Raises ValueError naming the first problem of a dataset config, before any work."""
+  episode_splits(config)
+  resolve_backend(config)
+  world_lib.num_pools(config.sim)  # Unknown objects.
+  render_lib.check_image_size(config.render.height, config.render.width)
+  if not 0 <= config.data.no_poke_fraction < 1:
+    raise ValueError(f'data.no_poke_fraction={config.data.no_poke_fraction} must be in [0, 1)')
+  if config.data.batch_size <= 0:
+    raise ValueError(f'data.batch_size={config.data.batch_size} must be positive')
+
+
 def generate(config, data_dir: pathlib.Path) -> str:
   """Builds the dataset into `data_dir` unless it is complete; returns a summary line."""
   data_dir = pathlib.Path(data_dir)
-  episode_splits(config)  # Validates sizes before anything is written.
+  validate(config)
   if check_existing(config, data_dir):
     return f'dataset already complete at {data_dir / NAME}'
   b = builder(config, data_dir)

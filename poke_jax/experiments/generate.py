@@ -16,8 +16,7 @@ FLAGS = flags.FLAGS
 def main(argv):
   del argv
   config = FLAGS.config
-  dataset.episode_splits(config)
-  dataset.resolve_backend(config)
+  dataset.validate(config)
   workdir = cli.workdir(FLAGS.workdir)
   print(dataset.generate(config, workdir / 'data'))
 

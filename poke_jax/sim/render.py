@@ -80,6 +80,11 @@ def randomize_params(params: RenderParams, key: jax.Array,
                         geom_rgb=rgb)
 
 
+def check_image_size(height: int, width: int) -> None:
+  if not (16 <= height <= 1024 and 16 <= width <= 1024):
+    raise ValueError(f'image size {height}x{width} out of range: each side must be 16 to 1024')
+
+
 def _load_texture(m: mujoco.MjModel, tex_id: int) -> np.ndarray:
   w, h, c = m.tex_width[tex_id], m.tex_height[tex_id], m.tex_nchannel[tex_id]
   data = m.tex_data[m.tex_adr[tex_id]:m.tex_adr[tex_id] + w * h * c].reshape(h, w, c)
@@ -96,8 +101,7 @@ class Renderer:
   def __init__(self, m: mujoco.MjModel, camera: str = 'kinect', height: int = 64,
                width: int = 64, groups: Sequence[int] = (0, 1, 4), shadows: bool = True,
                noise_std: float = 0.0, geom_object: np.ndarray | None = None):
-    if not (16 <= height <= 1024 and 16 <= width <= 1024):
-      raise ValueError(f'image size {height}x{width} out of range: each side must be 16 to 1024')
+    check_image_size(height, width)
     cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, camera)
     if cam < 0:
       raise ValueError(f'unknown camera {camera!r}')

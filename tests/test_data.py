@@ -1,0 +1,216 @@
+"""Poke data synthesis: sampler, labels, backend agreement, the TFDS dataset, bad input."""
+
+import pathlib
+import subprocess
+import sys
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from conftest import BATCH, ROOT
+from poke_jax.configs import default
+from poke_jax.data import collect
+from poke_jax.data import dataset
+from poke_jax.data import labels
+from poke_jax.sim import cpu_physics
+
+TINY = f'--config={ROOT}/poke_jax/configs/default.py:tiny'
+
+
+def test_label_bins():
+  bins = labels.Bins(length_range=(0.04, 0.12))
+  assert int(labels.location_bin(bins, jnp.array([0.0, 0.0]), 64, 64)) == 0
+  assert int(labels.location_bin(bins, jnp.array([63.0, 63.0]), 64, 64)) == 399
+  assert int(labels.location_bin(bins, jnp.array([3.3, 40.0]), 64, 64)) == 1 * 20 + 12
+  assert int(labels.angle_bin(bins, jnp.array(2 * np.pi - 1e-4))) == 35
+  assert int(labels.angle_bin(bins, jnp.array(-0.01))) == 35
+  assert int(labels.length_bin(bins, jnp.array(0.04))) == 0
+  assert int(labels.length_bin(bins, jnp.array(0.1199))) == 9
+  assert bins.no_poke == 10
+  index = jnp.arange(400)
+  centres = labels.location_centre(bins, index, 64, 64)
+  np.testing.assert_array_equal(labels.location_bin(bins, centres, 64, 64), index)
+  np.testing.assert_array_equal(labels.angle_bin(bins, labels.angle_centre(bins, jnp.arange(36))),
+                                np.arange(36))
+  np.testing.assert_array_equal(
+      labels.length_bin(bins, labels.length_centre(bins, jnp.arange(10))), np.arange(10))
+
+
+def test_sampler_pokes_object_pixels(world, fns):
+  state = fns['reset'](jax.random.split(jax.random.key(11), BATCH))
+  frame = fns['render'](state)
+  keys = jax.random.split(jax.random.key(12), BATCH)
+  action, pixel, found = jax.jit(jax.vmap(lambda f, k: collect.sample_poke(world, f, k)))(
+      frame, keys)
+  assert np.all(np.asarray(found))
+  r, c = np.asarray(pixel, int).T
+  ids = np.asarray(frame.object_id)[np.arange(BATCH), r, c]
+  assert np.all(ids >= 0)
+  # p lies on the object seen at that pixel, within its footprint radius.
+  pos, _ = fns['pose'](state)
+  centre = np.asarray(pos)[np.arange(BATCH), ids, :2]
+  gap = np.linalg.norm(np.asarray(action)[:, :2] - centre, axis=1)
+  assert np.all(gap <= world.object_radius[ids] + 1e-3)
+  lo, hi = world.config.poke_length
+  assert np.all((np.asarray(action)[:, 3] >= lo) & (np.asarray(action)[:, 3] <= hi))
+
+
+def test_backends_agree(world, fns):
+  """Same initial states and pokes: mean displacement within 15%, same directions."""
+  physics = cpu_physics.CpuPhysics(world)
+  key = jax.random.key(21)
+  moved_mjx, moved_c = [], []
+  for round_ in range(2):
+    state = fns['reset'](jax.random.split(jax.random.fold_in(key, round_), BATCH))
+    action = fns['random_pokes'](state, jax.random.fold_in(key, 100 + round_))
+    mask = np.asarray(state.object_mask)
+    cpu = cpu_physics.CpuState(np.asarray(state.data.qpos, np.float64),
+                               np.asarray(state.data.qvel, np.float64), mask, None)
+    before = np.asarray(fns['pose'](state)[0])[..., :2]
+    after_mjx = np.asarray(fns['pose'](fns['poke'](state, action))[0])[..., :2]
+    after_c = physics.object_pose(physics.poke(cpu, action))[0][..., :2]
+    moved_mjx.append((after_mjx - before)[mask])
+    moved_c.append((after_c - before)[mask])
+  dm, dc = np.concatenate(moved_mjx), np.concatenate(moved_c)
+  mean_m, mean_c = np.linalg.norm(dm, axis=1).mean(), np.linalg.norm(dc, axis=1).mean()
+  assert mean_m > 0.01
+  assert abs(mean_c - mean_m) / mean_m < 0.15, (mean_m, mean_c)
+  both = (np.linalg.norm(dm, axis=1) > 0.01) & (np.linalg.norm(dc, axis=1) > 0.01)
+  cos = np.sum(dm[both] * dc[both], 1) / np.linalg.norm(dm[both], axis=1) / np.linalg.norm(dc[both], axis=1)
+  assert both.sum() >= 8 and np.mean(cos > 0.7) > 0.8, cos
+
+
+def test_c_engine_reset_matches_mjx_layout(world, fns):
+  keys = jax.random.split(jax.random.key(31), BATCH)
+  physics = cpu_physics.CpuPhysics(world)
+  c_state, mjx_state = physics.reset(keys), fns['reset'](keys)
+  np.testing.assert_array_equal(c_state.object_mask, np.asarray(mjx_state.object_mask))
+  mask = c_state.object_mask
+  diff = physics.object_pose(c_state)[0] - np.asarray(fns['pose'](mjx_state)[0])
+  assert np.abs(diff[mask]).max() < 2e-3
+
+
+@pytest.fixture(scope='module')
+def tiny_dataset(tmp_path_factory):
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.data.backend = 'mujoco'
+  data_dir = tmp_path_factory.mktemp('data')
+  summary = dataset.generate(config, data_dir)
+  return config, data_dir, summary
+
+
+def test_dataset_loads_with_all_features(tiny_dataset):
+  config, data_dir, summary = tiny_dataset
+  assert 'pairs/s' in summary and '% of pokes moved' in summary
+  sources = dataset.load(data_dir)
+  splits = dataset.episode_splits(config)
+  assert set(sources) == set(dataset.SPLITS)
+  episodes = {}
+  for name, source in sources.items():
+    assert len(source) == len(splits[name]) * config.data.pokes_per_episode
+    episodes[name] = {int(source[i]['episode_id']) for i in range(len(source))}
+  assert not episodes['train'] & episodes['test'] and not episodes['train'] & episodes['validation']
+  ex = sources['train'][0]
+  h, w, k = config.render.height, config.render.width, config.sim.num_objects
+  shapes = dict(image_before=(h, w, 3), image_after=(h, w, 3), poke=(4,), poke_pixel=(2,),
+                object_pos_before=(k, 3), object_pos_after=(k, 3), object_quat_before=(k, 4),
+                object_quat_after=(k, 4), object_id=(k,), object_mask=(k,))
+  for name, shape in shapes.items():
+    assert np.shape(ex[name]) == shape, name
+  for name in ('location_bin', 'angle_bin', 'length_bin', 'episode_id', 'step'):
+    assert np.ndim(ex[name]) == 0, name
+  assert ex['image_before'].dtype == np.uint8
+
+
+def test_dataset_pairs_chain_and_no_pokes(tiny_dataset):
+  config, data_dir, _ = tiny_dataset
+  source = dataset.load(data_dir)['train']
+  examples = [source[i] for i in range(len(source))]
+  by_step = {(int(e['episode_id']), int(e['step'])): e for e in examples}
+  chained = 0
+  for (episode, step), e in by_step.items():
+    if (episode, step + 1) in by_step:
+      np.testing.assert_array_equal(e['image_after'], by_step[episode, step + 1]['image_before'])
+      np.testing.assert_array_equal(e['object_pos_after'],
+                                    by_step[episode, step + 1]['object_pos_before'])
+      chained += 1
+  assert chained == len(examples) - len({e['episode_id'] for e in examples})
+  no_pokes = [e for e in examples if e['no_poke']]
+  assert no_pokes, 'tiny config should produce some no-poke pairs'
+  for e in no_pokes:
+    assert e['length_bin'] == config.data.length_bins
+    np.testing.assert_array_equal(e['image_before'], e['image_after'])
+  pokes = [e for e in examples if not e['no_poke']]
+  assert all(0 <= e['length_bin'] < config.data.length_bins for e in pokes)
+  assert all(0 <= e['location_bin'] < 400 and 0 <= e['angle_bin'] < 36 for e in pokes)
+  for e in examples:
+    m = e['object_mask']
+    assert m[0] and np.all(e['object_id'][m] >= 0) and np.all(e['object_id'][~m] == -1)
+
+
+def test_same_config_same_dataset_and_no_rebuild(tiny_dataset, tmp_path):
+  config, data_dir, _ = tiny_dataset
+  dataset.generate(config, tmp_path)
+  a, b = dataset.load(data_dir)['validation'], dataset.load(tmp_path)['validation']
+  assert len(a) == len(b)
+  for i in range(len(a)):
+    for key in a[i]:
+      np.testing.assert_array_equal(a[i][key], b[i][key], err_msg=key)
+  assert 'already complete' in dataset.generate(config, tmp_path)
+
+
+def test_different_config_is_refused(tiny_dataset):
+  config, data_dir, _ = tiny_dataset
+  info = data_dir / dataset.NAME / '1.0.0' / 'dataset_info.json'
+  before = info.read_bytes()
+  other = default.get_config('tiny')
+  with other.unlocked():
+    other.data.backend = 'mujoco'
+    other.seed = 7
+  with pytest.raises(FileExistsError, match='different config'):
+    dataset.generate(other, data_dir)
+  assert info.read_bytes() == before
+
+
+def test_incomplete_generation_is_not_loaded(tmp_path):
+  junk = tmp_path / dataset.NAME / 'incomplete.ABC123_1.0.0'
+  junk.mkdir(parents=True)
+  (junk / 'poke_dataset-train.array_record-00000-of-00001').write_bytes(b'half')
+  config = default.get_config('tiny')
+  assert not dataset.check_existing(config, tmp_path)
+  with pytest.raises(Exception):
+    dataset.load(tmp_path)
+
+
+def _generate(*args):
+  env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(ROOT / '.jax_cache'))
+  return subprocess.run([sys.executable, '-m', 'poke_jax.experiments.generate', TINY, *args],
+                        capture_output=True, text=True, cwd=ROOT, env=env, timeout=600)
+
+
+@pytest.mark.parametrize('flag, message', [
+    ('--config.data.num_pokes=0', 'data.num_pokes=0'),
+    ('--config.sim.objects=cube,teapot', 'teapot'),
+    ('--config.render.height=8', 'image size 8x32'),
+    ('--config.data.backend=bullet', "unknown data.backend 'bullet'"),
+])
+def test_generate_bad_input(tmp_path, flag, message):
+  result = _generate(flag, '--workdir', str(tmp_path / 'w'))
+  assert result.returncode == 1, result.stderr[-1000:]
+  [line] = [l for l in result.stderr.splitlines() if l.startswith('error:')]
+  assert message in line
+  assert not (tmp_path / 'w' / 'data' / dataset.NAME).exists()
+
+
+def test_generate_unwritable_workdir(tmp_path):
+  blocker = tmp_path / 'file'
+  blocker.write_text('keep me')
+  result = _generate('--workdir', str(blocker / 'w'))
+  assert result.returncode == 1
+  [line] = [l for l in result.stderr.splitlines() if l.startswith('error:')]
+  assert line.startswith(f'error: cannot create workdir {blocker / "w"}')
+  assert blocker.read_text() == 'keep me'
