@@ -6,7 +6,8 @@
   robot as seen by the camera. The arena's inner faces are at |x|, |y| = 0.3 m.
 
   Geom groups: 0 table and wall visuals, 1 objects (added by poke_jax.sim.scene),
-  2 robot scenery, 3 collision-only (invisible), 4 the finger.
+  2 scenery the Kinect never sees (robot, table frame, floor), 3 collision-only
+  (invisible), 4 the finger.
   Collision bits: static world contype 1 / conaffinity 1, finger contype 2 / conaffinity 0,
   objects contype 1 / conaffinity 3, so the finger touches objects only.
 -->
@@ -50,12 +51,12 @@
 
     <!-- Table top (collision and look) and its frame. -->
     <geom name="table" type="plane" size="0.5 0.5 0.02" material="wood" condim="3" friction="0.5 0.005 0.0001"/>
-    <geom name="table_slab" class="visual" type="box" pos="0 0 -0.026" size="0.5 0.5 0.025" material="table_frame"/>
-    <geom name="floor" class="visual" type="plane" pos="0 0 -0.75" size="3 3 0.1" material="floor"/>
-    <geom name="table_leg0" class="visual" type="box" pos="0.45 0.45 -0.4" size="0.03 0.03 0.35" material="table_frame"/>
-    <geom name="table_leg1" class="visual" type="box" pos="-0.45 0.45 -0.4" size="0.03 0.03 0.35" material="table_frame"/>
-    <geom name="table_leg2" class="visual" type="box" pos="0.45 -0.45 -0.4" size="0.03 0.03 0.35" material="table_frame"/>
-    <geom name="table_leg3" class="visual" type="box" pos="-0.45 -0.45 -0.4" size="0.03 0.03 0.35" material="table_frame"/>
+    <geom name="table_slab" class="visual" group="2" type="box" pos="0 0 -0.026" size="0.5 0.5 0.025" material="table_frame"/>
+    <geom name="floor" class="visual" group="2" type="plane" pos="0 0 -0.75" size="3 3 0.1" material="floor"/>
+    <geom name="table_leg0" class="visual" group="2" type="box" pos="0.45 0.45 -0.4" size="0.03 0.03 0.35" material="table_frame"/>
+    <geom name="table_leg1" class="visual" group="2" type="box" pos="-0.45 0.45 -0.4" size="0.03 0.03 0.35" material="table_frame"/>
+    <geom name="table_leg2" class="visual" group="2" type="box" pos="0.45 -0.45 -0.4" size="0.03 0.03 0.35" material="table_frame"/>
+    <geom name="table_leg3" class="visual" group="2" type="box" pos="-0.45 -0.45 -0.4" size="0.03 0.03 0.35" material="table_frame"/>
 
     <!-- Arena walls: infinite collision planes at the inner faces, wooden boxes for the look. -->
     <geom name="wall_px" type="plane" pos="0.3 0 0.05" euler="0 -90 0" size="0.05 0.3 0.01" material="invisible" group="3"/>

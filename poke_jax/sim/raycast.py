@@ -52,7 +52,10 @@ def _mesh_planes(m: mujoco.MjModel, geom_id: int) -> np.ndarray:
   offset = np.einsum('fi,fi->f', n, a)
   flip = np.einsum('fi,i->f', n, centre) > offset
   n[flip], offset[flip] = -n[flip], -offset[flip]
-  return np.concatenate([n, offset[:, None]], -1)
+  planes = np.concatenate([n, offset[:, None]], -1)
+  # Coplanar triangles (a hull's quads and polygon caps) give one half-space each.
+  _, first = np.unique(np.round(planes, 5), axis=0, return_index=True)
+  return planes[np.sort(first)]
 
 
 def make_geom_set(m: mujoco.MjModel, geom_ids: Sequence[int]) -> GeomSet:
