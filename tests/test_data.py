@@ -1,10 +1,10 @@
 """Poke data synthesis: sampler, labels, backend agreement, the TFDS dataset, bad input."""
 
-import pathlib
+import os
 import subprocess
 import sys
-import os
 
+import cv2
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -214,3 +214,24 @@ def test_generate_unwritable_workdir(tmp_path):
   [line] = [l for l in result.stderr.splitlines() if l.startswith('error:')]
   assert line.startswith(f'error: cannot create workdir {blocker / "w"}')
   assert blocker.read_text() == 'keep me'
+
+
+def test_show_data_writes_pictures(tiny_dataset, tmp_path):
+  _, data_dir, _ = tiny_dataset
+  (tmp_path / 'data').symlink_to(data_dir)
+  env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(ROOT / '.jax_cache'))
+  result = subprocess.run([sys.executable, '-m', 'poke_jax.experiments.show_data', '--workdir',
+                           str(tmp_path), '--num_pairs', '6'],
+                          capture_output=True, text=True, cwd=ROOT, env=env, timeout=600)
+  assert result.returncode == 0, result.stderr[-2000:]
+  pairs = cv2.imread(str(tmp_path / 'data_train_pairs.png'))
+  hist = cv2.imread(str(tmp_path / 'data_train_histograms.png'))
+  assert pairs is not None and pairs.shape[0] > 3 * 64 and pairs.std() > 10
+  assert hist is not None and hist.std() > 10
+
+
+def test_show_data_without_dataset(tmp_path):
+  result = subprocess.run([sys.executable, '-m', 'poke_jax.experiments.show_data', '--workdir',
+                           str(tmp_path)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+  assert result.returncode == 1
+  assert 'no complete poke dataset' in result.stderr
