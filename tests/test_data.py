@@ -181,9 +181,14 @@ def test_incomplete_generation_is_not_loaded(tmp_path):
   junk.mkdir(parents=True)
   (junk / 'poke_dataset-train.array_record-00000-of-00001').write_bytes(b'half')
   config = default.get_config('tiny')
+  with config.unlocked():
+    config.data.backend = 'mujoco'
   assert not dataset.check_existing(config, tmp_path)
   with pytest.raises(Exception):
     dataset.load(tmp_path)
+  dataset.generate(config, tmp_path)  # Rebuilds, and clears the leftover.
+  assert not junk.exists()
+  assert len(dataset.load(tmp_path)['train']) > 0
 
 
 def _generate(*args):

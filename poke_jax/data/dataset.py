@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import pathlib
+import shutil
 import time
 
 import ml_collections
@@ -199,6 +200,9 @@ def generate(config, data_dir: pathlib.Path) -> str:
   validate(config)
   if check_existing(config, data_dir):
     return f'dataset already complete at {data_dir / NAME}'
+  # Leftovers of interrupted runs: TFDS never renamed them, so they are not datasets.
+  for stale in (data_dir / NAME).glob('incomplete.*'):
+    shutil.rmtree(stale)
   b = builder(config, data_dir)
   start = time.perf_counter()
   b.download_and_prepare()
