@@ -64,6 +64,19 @@ def data_config() -> ml_collections.ConfigDict:
   ))
 
 
+def model_config() -> ml_collections.ConfigDict:
+  """The joint model; the encoder is AlexNet's five convolutions scaled to 64 x 64."""
+  return ml_collections.ConfigDict(dict(
+      encoder=dict(features=(48, 128, 192, 192, 128), conv1_kernel=5, conv1_stride=2,
+                   conv2_kernel=5),
+      feature_dim=256,              # Projection of conv5 to x_t (0: flattened conv5).
+      inverse_hidden=512,
+      forward_hidden=1024,
+      fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
+      dtype='float32',              # Compute dtype (parameters stay float32).
+  ))
+
+
 def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
   config = ml_collections.ConfigDict()
   config.variant = variant
@@ -71,6 +84,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
   config.sim = sim_config()
   config.render = render_config()
   config.data = data_config()
+  config.model = model_config()
   config.demo = ml_collections.ConfigDict(dict(num_worlds=8, num_pokes=2))
   if variant == 'default':
     pass
@@ -86,6 +100,10 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.data.pokes_per_episode = 3
     config.data.batch_size = 16
     config.data.no_poke_fraction = 0.1
+    config.model.encoder.features = (8, 16, 16, 16, 16)
+    config.model.feature_dim = 32
+    config.model.inverse_hidden = 64
+    config.model.forward_hidden = 64
   else:
     raise ValueError(f'unknown config variant {variant!r}: choose default or tiny')
   config.lock()

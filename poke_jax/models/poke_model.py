@@ -1,0 +1,163 @@
+"""The paper's joint model: a Siamese AlexNet-style encoder, an inverse and a forward model.
+
+Encoder: the first five convolutions of AlexNet (conv1 96x11x11/4, conv2 256x5x5, conv3-5
+384, 384, 256 x 3x3; ReLU; max-pooling after conv1, conv2 and conv5), or the same shape
+scaled down for small images (`model.encoder`). Both images of a pair go through one
+batched call. An optional dense projection turns conv5 into the feature vector x_t.
+
+Inverse model: [x_t, x_t+1] through dense layers, then the discretized poke predicted in
+order: location (grid^2 classes), angle given location, length (length_bins + 1, the last
+being 'no poke') given location and angle. The conditioning bins come from the labels
+(teacher forcing) in training, and from the model's own decoding at inference.
+
+Forward model: [x_t, u_t], u_t the real-valued poke (normalized), through dense layers to
+a prediction of x_t+1.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import ml_collections
+
+
+class Encoder(nn.Module):
+  """AlexNet's five convolutions (scaled by the config) and an optional projection."""
+  features: Sequence[int] = (96, 256, 384, 384, 256)
+  conv1_kernel: int = 11
+  conv1_stride: int = 4
+  conv2_kernel: int = 5
+  feature_dim: int = 0          # 0: no projection; x_t is the flattened conv5 output.
+  dtype: jnp.dtype = jnp.float32
+
+  @nn.compact
+  def __call__(self, images: jax.Array) -> jax.Array:
+    """uint8 or float images [B, H, W, 3] -> features [B, D]."""
+    x = images.astype(self.dtype) / 255.0 - 0.5
+    kernels = (self.conv1_kernel, self.conv2_kernel, 3, 3, 3)
+    strides = (self.conv1_stride, 1, 1, 1, 1)
+    for i, (f, k, s) in enumerate(zip(self.features, kernels, strides)):
+      padding = 'VALID' if i == 0 else 'SAME'
+      x = nn.relu(nn.Conv(f, (k, k), (s, s), padding=padding, dtype=self.dtype,
+                          name=f'conv{i + 1}')(x))
+      if i in (0, 1, 4) and min(x.shape[1:3]) >= 3:  # Tiny test images skip late pools.
+        x = nn.max_pool(x, (3, 3), (2, 2))
+    x = x.reshape(x.shape[0], -1)
+    if self.feature_dim:
+      x = nn.relu(nn.Dense(self.feature_dim, dtype=self.dtype, name='project')(x))
+    return x
+
+
+class InverseModel(nn.Module):
+  """Predicts (location, angle, length) bin logits from two feature vectors."""
+  num_locations: int = 400
+  num_angles: int = 36
+  num_lengths: int = 11
+  hidden: int = 512
+  dtype: jnp.dtype = jnp.float32
+
+  def setup(self):
+    self.trunk = [nn.Dense(self.hidden, dtype=self.dtype), nn.Dense(self.hidden, dtype=self.dtype)]
+    self.location_head = nn.Dense(self.num_locations, dtype=self.dtype)
+    self.angle_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
+                       nn.Dense(self.num_angles, dtype=self.dtype)]
+    self.length_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
+                        nn.Dense(self.num_lengths, dtype=self.dtype)]
+
+  def _mlp(self, layers, x):
+    return layers[1](nn.relu(layers[0](x)))
+
+  def hidden_state(self, x_t, x_next):
+    h = jnp.concatenate([x_t, x_next], -1)
+    for layer in self.trunk:
+      h = nn.relu(layer(h))
+    return h
+
+  def location_logits(self, h):
+    return self.location_head(h)
+
+  def angle_logits(self, h, location):
+    onehot = jax.nn.one_hot(location, self.num_locations, dtype=h.dtype)
+    return self._mlp(self.angle_head, jnp.concatenate([h, onehot], -1))
+
+  def length_logits(self, h, location, angle):
+    onehot = jnp.concatenate([jax.nn.one_hot(location, self.num_locations, dtype=h.dtype),
+                              jax.nn.one_hot(angle, self.num_angles, dtype=h.dtype)], -1)
+    return self._mlp(self.length_head, jnp.concatenate([h, onehot], -1))
+
+  def __call__(self, x_t, x_next, location, angle):
+    """Teacher-forced logits given the true location and angle bins [B]."""
+    h = self.hidden_state(x_t, x_next)
+    return (self.location_logits(h), self.angle_logits(h, location),
+            self.length_logits(h, location, angle))
+
+
+class ForwardModel(nn.Module):
+  """Predicts x_t+1 (same size as x_t) from x_t and the real-valued, normalized poke u_t."""
+  hidden: int = 1024
+  dtype: jnp.dtype = jnp.float32
+
+  @nn.compact
+  def __call__(self, x_t, u_t):
+    h = jnp.concatenate([x_t, u_t.astype(x_t.dtype)], -1)
+    h = nn.relu(nn.Dense(self.hidden, dtype=self.dtype)(h))
+    h = nn.relu(nn.Dense(self.hidden, dtype=self.dtype)(h))
+    return nn.Dense(x_t.shape[-1], dtype=self.dtype)(h)
+
+
+class PokeModel(nn.Module):
+  """The joint model. `__call__` runs everything training needs in one pass."""
+  config: ml_collections.ConfigDict
+
+  def setup(self):
+    c = self.config.model
+    dtype = jnp.dtype(c.dtype)
+    self.encoder = Encoder(tuple(c.encoder.features), c.encoder.conv1_kernel,
+                           c.encoder.conv1_stride, c.encoder.conv2_kernel, c.feature_dim, dtype)
+    d = self.config.data
+    self.inverse = InverseModel(d.location_grid ** 2, d.angle_bins, d.length_bins + 1,
+                                c.inverse_hidden, dtype)
+    self.forward_model = ForwardModel(c.forward_hidden, dtype)
+
+  def encode_pair(self, before, after):
+    """One batched encoder call for both images: features [B, D] each."""
+    x = self.encoder(jnp.concatenate([before, after], 0))
+    return jnp.split(x, 2, axis=0)
+
+  def __call__(self, before, after, location, angle, u):
+    """Returns (features x_t, x_t+1, predicted x_t+1, (location, angle, length) logits)."""
+    x_t, x_next = self.encode_pair(before, after)
+    logits = self.inverse(x_t, x_next, location, angle)
+    return x_t, x_next, self.forward_model(x_t, u), logits
+
+  def decode(self, before, goal, key=None, temperature: float = 1.0):
+    """Inverse-model inference: bins decoded in order, and their distributions.
+
+    Argmax where `key` is None, else sampling at `temperature`. Returns
+    ((location, angle, length) bins [B], (location, angle, length) probabilities).
+    """
+    x_t, x_next = self.encode_pair(before, goal)
+    h = self.inverse.hidden_state(x_t, x_next)
+    keys = (None,) * 3 if key is None else tuple(jax.random.split(key, 3))
+
+    def pick(logits, k):
+      if k is None:
+        return jnp.argmax(logits, -1)
+      return jax.random.categorical(k, logits / temperature)
+
+    loc_logits = self.inverse.location_logits(h)
+    loc = pick(loc_logits, keys[0])
+    ang_logits = self.inverse.angle_logits(h, loc)
+    ang = pick(ang_logits, keys[1])
+    len_logits = self.inverse.length_logits(h, loc, ang)
+    length = pick(len_logits, keys[2])
+    probs = tuple(jax.nn.softmax(l.astype(jnp.float32), -1)
+                  for l in (loc_logits, ang_logits, len_logits))
+    return (loc, ang, length), probs
+
+  def predict_next(self, before, u):
+    """Forward-model inference: predicted features of the image after poke u."""
+    return self.forward_model(self.encoder(before), u)
