@@ -77,6 +77,27 @@ def model_config() -> ml_collections.ConfigDict:
   ))
 
 
+def train_config() -> ml_collections.ConfigDict:
+  return ml_collections.ConfigDict(dict(
+      data_dir='',                  # '' is WORKDIR/data (generated there if missing).
+      batch_size=64,
+      num_steps=3000,
+      learning_rate=1e-3,
+      warmup_steps=100,
+      schedule='cosine',            # 'cosine' or 'constant' (after warmup).
+      grad_clip=1.0,
+      log_every=50,
+      eval_every=1000,
+      eval_batch_size=64,
+      eval_batches=20,              # Per periodic evaluation (0: the whole split); the
+                                    # final evaluation always reads the whole split.
+      checkpoint_every=500,
+      keep_checkpoints=3,
+      data_on_device='auto',        # 'device', 'host' or 'auto' (device if it fits max_device_bytes).
+      max_device_bytes=4 * 2**30,
+  ))
+
+
 def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
   config = ml_collections.ConfigDict()
   config.variant = variant
@@ -85,6 +106,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
   config.render = render_config()
   config.data = data_config()
   config.model = model_config()
+  config.train = train_config()
   config.demo = ml_collections.ConfigDict(dict(num_worlds=8, num_pokes=2))
   if variant == 'default':
     pass
@@ -104,6 +126,14 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.model.feature_dim = 32
     config.model.inverse_hidden = 64
     config.model.forward_hidden = 64
+    config.train.batch_size = 8
+    config.train.num_steps = 6
+    config.train.log_every = 2
+    config.train.eval_every = 4
+    config.train.eval_batch_size = 4
+    config.train.eval_batches = 1
+    config.train.checkpoint_every = 2
+    config.train.warmup_steps = 2
   else:
     raise ValueError(f'unknown config variant {variant!r}: choose default or tiny')
   config.lock()

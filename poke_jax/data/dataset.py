@@ -219,6 +219,14 @@ def stored_config(data_dir: str | pathlib.Path):
   return ml_collections.ConfigDict(json.loads(json.loads(meta.read_text())['config']))
 
 
+def stored_config_or_none(source):
+  """The config stored with the dataset a data source reads, if it says."""
+  try:
+    return ml_collections.ConfigDict(json.loads(source.dataset_info.metadata['config']))
+  except (AttributeError, KeyError, TypeError):
+    return None
+
+
 def load(data_dir: str | pathlib.Path):
   """Random-access sources of every split: {'train': ..., 'validation': ..., 'test': ...}."""
   return tfds.data_source(NAME, data_dir=str(data_dir))

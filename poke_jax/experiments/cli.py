@@ -15,6 +15,7 @@ from typing import Callable
 
 from absl import app
 from absl import flags
+from absl import logging
 from ml_collections import config_flags
 
 DEFAULT_CONFIG = str(pathlib.Path(__file__).resolve().parents[1] / 'configs' / 'default.py')
@@ -52,6 +53,7 @@ def workdir(path: str | None) -> pathlib.Path:
 def run(main: Callable[[list[str]], None]) -> None:
   """absl's app.run with the project's errors shown as `error: ...` and exit code 1."""
   def guarded(argv):
+    logging.set_verbosity(logging.WARNING)  # Library INFO chatter (orbax, TFDS, JAX).
     try:
       main(argv)
     except (UserError, *USER_ERRORS) as e:

@@ -19,7 +19,8 @@ def normalize_poke(poke: jax.Array, config: ml_collections.ConfigDict) -> jax.Ar
                     length], -1)
 
 
-def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict):
+def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
+               rng: jax.Array | None = None):
   """Sum of the three inverse cross-entropies plus fwd_weight times the forward L1.
 
   Args:
@@ -28,6 +29,7 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict):
     batch: dataset features (`image_before`, `image_after`, `location_bin`, `angle_bin`,
       `length_bin`, `poke`), batched.
     config: the full config (model.fwd_weight, data bins, sim ranges).
+    rng: the step's key, for stochastic layers (the default model has none).
 
   Returns:
     (loss, metrics) with per-head cross-entropies, top-1 accuracies and the forward L1.
@@ -35,7 +37,7 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict):
   u = normalize_poke(batch['poke'], config)
   x_t, x_next, x_pred, (loc, ang, length) = model.apply(
       {'params': params}, batch['image_before'], batch['image_after'], batch['location_bin'],
-      batch['angle_bin'], u)
+      batch['angle_bin'], u, rngs={} if rng is None else {'dropout': rng})
   ce = lambda logits, labels: optax.softmax_cross_entropy_with_integer_labels(
       logits.astype(jnp.float32), labels).mean()
   acc = lambda logits, labels: jnp.mean(jnp.argmax(logits, -1) == labels)

@@ -1,0 +1,87 @@
+"""Batches of poke pairs from the TFDS dataset, as a pure function of the training step.
+
+Batch indices come from (seed, epoch) permutations, so step s always sees the same pairs:
+a resumed run reads exactly what an uninterrupted one would. Two modes
+(`train.data_on_device`):
+  on device: the whole split is loaded once into device memory (sharded over the batch
+    axis of the mesh is not needed: each step gathers its batch), and batches are
+    gathered inside the jitted step; best when the split fits, since nothing crosses the
+    host boundary per step (the 64 x 64 default: 100K pairs are 2.5 GB).
+  host: the TFDS data source is read with random access by a background thread that
+    prefetches batches and puts them on the devices (for datasets that do not fit).
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+TRAIN_FEATURES = ('image_before', 'image_after', 'location_bin', 'angle_bin', 'length_bin',
+                  'poke')
+
+
+def batch_indices(seed: int, step: int, batch_size: int, size: int) -> np.ndarray:
+  """Indices of the pairs of training step `step`: consecutive slices of per-epoch
+  permutations (a batch may straddle two epochs)."""
+  start = step * batch_size
+  out = []
+  while len(out) < batch_size:
+    epoch, offset = divmod(start + len(out), size)
+    perm = np.random.default_rng([seed, epoch]).permutation(size)
+    out.extend(perm[offset:offset + batch_size - len(out)])
+  return np.asarray(out, np.int64)
+
+
+def read(source, indices) -> dict[str, np.ndarray]:
+  """Stacks the training features of `indices` of a TFDS data source."""
+  examples = source.__getitems__(list(map(int, indices)))
+  return {k: np.stack([e[k] for e in examples]) for k in TRAIN_FEATURES}
+
+
+def read_all(source, chunk: int = 4096) -> dict[str, np.ndarray]:
+  parts = [read(source, range(i, min(i + chunk, len(source)))) for i in range(0, len(source), chunk)]
+  return {k: np.concatenate([p[k] for p in parts]) for k in TRAIN_FEATURES}
+
+
+def nbytes(source) -> int:
+  """Bytes of the training features of the whole source (from one example)."""
+  ex = source[0]
+  return len(source) * sum(np.asarray(ex[k]).nbytes for k in TRAIN_FEATURES)
+
+
+class HostBatches:
+  """Prefetching iterator of device batches for steps start, start + 1, ..."""
+
+  def __init__(self, source, seed, batch_size, start_step, sharding, prefetch: int = 2):
+    self._queue = queue.Queue(maxsize=prefetch)
+    self._stop = threading.Event()
+
+    def work():
+      step = start_step
+      while not self._stop.is_set():
+        batch = read(source, batch_indices(seed, step, batch_size, len(source)))
+        self._queue.put(jax.device_put(batch, sharding))
+        step += 1
+
+    self._thread = threading.Thread(target=work, daemon=True)
+    self._thread.start()
+
+  def __next__(self):
+    return self._queue.get()
+
+  def close(self):
+    self._stop.set()
+    try:
+      while True:
+        self._queue.get_nowait()
+    except queue.Empty:
+      pass
+
+
+def gather(data: dict[str, jax.Array], indices: jax.Array) -> dict[str, jax.Array]:
+  """On-device batch: data[indices] for every feature (inside jit)."""
+  return {k: jnp.take(v, indices, axis=0) for k, v in data.items()}

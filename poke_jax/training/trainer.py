@@ -1,0 +1,271 @@
+"""Training the joint model: train state, jitted steps, checkpoints, logging, evaluation.
+
+`train_and_evaluate(config, workdir)` is the whole job (the entry point, tests and
+notebooks call it): it makes sure the dataset exists (generating it if not), restores the
+latest checkpoint in `workdir/checkpoints` if there is one, trains with `train_step` under
+`jax.jit` (state donated) data-parallel over all local devices (a 1-D `jax.sharding.Mesh`:
+batch sharded, parameters replicated), logs to `metrics.jsonl` and TensorBoard, evaluates
+on the validation split and returns a summary.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import pathlib
+import time
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import ml_collections
+import numpy as np
+import optax
+import orbax.checkpoint as ocp
+import tqdm
+from flax import struct
+from flax.training import train_state
+from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+
+from poke_jax.data import dataset
+from poke_jax.models import losses
+from poke_jax.models import poke_model
+from poke_jax.training import input_pipeline
+
+
+class TrainState(train_state.TrainState):
+  rng: jax.Array = None  # Raw uint32 PRNG key, folded with the step each step.
+
+
+class NonFiniteLoss(FloatingPointError):
+  """The loss became NaN or Inf."""
+
+
+def make_optimizer(config: ml_collections.ConfigDict) -> optax.GradientTransformation:
+  t = config.train
+  if t.schedule == 'cosine':
+    lr = optax.warmup_cosine_decay_schedule(0.0, t.learning_rate, t.warmup_steps,
+                                            max(t.num_steps, t.warmup_steps + 1))
+  elif t.schedule == 'constant':
+    lr = optax.linear_schedule(0.0, t.learning_rate, max(t.warmup_steps, 1))
+  else:
+    raise ValueError(f'unknown train.schedule {t.schedule!r}: choose cosine or constant')
+  return optax.chain(optax.clip_by_global_norm(t.grad_clip), optax.adam(lr))
+
+
+def dummy_batch(config, batch_size: int = 2) -> dict[str, jax.Array]:
+  h, w = config.render.height, config.render.width
+  return dict(image_before=jnp.zeros((batch_size, h, w, 3), jnp.uint8),
+              image_after=jnp.zeros((batch_size, h, w, 3), jnp.uint8),
+              location_bin=jnp.zeros(batch_size, jnp.int32),
+              angle_bin=jnp.zeros(batch_size, jnp.int32),
+              length_bin=jnp.zeros(batch_size, jnp.int32),
+              poke=jnp.zeros((batch_size, 4), jnp.float32))
+
+
+def create_train_state(config, key: jax.Array) -> TrainState:
+  model = poke_model.PokeModel(config)
+  b = dummy_batch(config)
+  params = model.init(key, b['image_before'], b['image_after'], b['location_bin'],
+                      b['angle_bin'], losses.normalize_poke(b['poke'], config))['params']
+  return TrainState.create(apply_fn=model.apply, params=params, tx=make_optimizer(config),
+                           rng=jax.random.PRNGKey(config.seed + 1))
+
+
+def train_step(config, state: TrainState, batch: dict) -> tuple[TrainState, dict]:
+  """One Adam step on the joint loss; pure, jitted by the caller with `state` donated."""
+  model = poke_model.PokeModel(config)
+  rng = jax.random.fold_in(state.rng, state.step)
+  grad_fn = jax.value_and_grad(lambda p: losses.joint_loss(p, model, batch, config, rng),
+                               has_aux=True)
+  (_, metrics), grads = grad_fn(state.params)
+  return state.apply_gradients(grads=grads), metrics
+
+
+def eval_step(config, params, batch: dict) -> dict:
+  return losses.joint_loss(params, poke_model.PokeModel(config), batch, config)[1]
+
+
+@struct.dataclass
+class _Accumulator:
+  """Device-side sums of metrics between log steps, and the first non-finite step."""
+  sums: dict
+  count: jax.Array
+  bad_step: jax.Array
+
+  @classmethod
+  def empty(cls, metrics_shape):
+    return cls(jax.tree_util.tree_map(jnp.zeros_like, metrics_shape), jnp.int32(0),
+               jnp.int32(-1))
+
+  def add(self, metrics, step):
+    finite = jnp.isfinite(metrics['loss'])
+    bad = jnp.where((self.bad_step < 0) & ~finite, step, self.bad_step)
+    return _Accumulator(jax.tree_util.tree_map(jnp.add, self.sums, metrics), self.count + 1, bad)
+
+
+def _check_dataset(config, source) -> None:
+  """Raises ValueError naming the field where the dataset does not fit the model."""
+  ex = source[0]
+  h, w = config.render.height, config.render.width
+  for key in ('image_before', 'image_after'):
+    if tuple(np.shape(ex[key])) != (h, w, 3):
+      raise ValueError(f'dataset field {key} has shape {np.shape(ex[key])}, the model '
+                       f'expects {(h, w, 3)} (render.height/width)')
+  limits = dict(location_bin=config.data.location_grid ** 2, angle_bin=config.data.angle_bins,
+                length_bin=config.data.length_bins + 1)
+  stored = dataset.stored_config_or_none(source)
+  for key, limit in limits.items():
+    if not 0 <= int(ex[key]) < limit:
+      raise ValueError(f'dataset field {key} value {int(ex[key])} is outside the model\'s '
+                       f'{limit} classes')
+  if stored is not None:
+    for key in ('location_grid', 'angle_bins', 'length_bins'):
+      if stored.data[key] != config.data[key]:
+        raise ValueError(f'dataset was built with data.{key}={stored.data[key]}, the model '
+                         f'has data.{key}={config.data[key]}')
+
+
+def evaluate(config, params, source, mesh, max_batches: int = 0) -> dict[str, float]:
+  """Mean validation metrics over (up to `max_batches` batches of) a split."""
+  bs = config.train.eval_batch_size
+  n = len(source) // bs if max_batches <= 0 else min(max_batches, len(source) // bs)
+  if n == 0:
+    raise ValueError(f'validation split has {len(source)} pairs, fewer than '
+                     f'train.eval_batch_size={bs}')
+  step = jax.jit(functools.partial(eval_step, config))
+  sharding = NamedSharding(mesh, P('data'))
+  totals = None
+  for i in range(n):
+    batch = jax.device_put(input_pipeline.read(source, range(i * bs, (i + 1) * bs)), sharding)
+    m = step(params, batch)
+    totals = m if totals is None else jax.tree_util.tree_map(jnp.add, totals, m)
+  return {k: float(v) / n for k, v in jax.device_get(totals).items()}
+
+
+def ensure_dataset(config, workdir: pathlib.Path) -> pathlib.Path:
+  data_dir = pathlib.Path(config.train.data_dir) if config.train.data_dir else workdir / 'data'
+  if not dataset.check_existing(config, data_dir):
+    print(f'no dataset in {data_dir}: generating it')
+    print(dataset.generate(config, data_dir))
+  return data_dir
+
+
+def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
+                       stop_after: int | None = None) -> dict[str, Any]:
+  """Trains (resuming from the latest checkpoint) and evaluates; returns a summary.
+
+  Args:
+    config: the full config.
+    workdir: where data/ (unless train.data_dir), checkpoints/, config.json,
+      metrics.jsonl and tensorboard/ go.
+    stop_after: stop after this global step (as if killed), for tests.
+  """
+  workdir = pathlib.Path(workdir)
+  t = config.train
+  devices = jax.devices()
+  if t.batch_size % len(devices):
+    raise ValueError(f'train.batch_size={t.batch_size} must divide evenly over '
+                     f'{len(devices)} devices')
+  data_dir = ensure_dataset(config, workdir)
+  sources = dataset.load(data_dir)
+  train_source, val_source = sources['train'], sources['validation']
+  _check_dataset(config, train_source)
+  (workdir / 'config.json').write_text(config.to_json_best_effort(indent=2, sort_keys=True))
+
+  mesh = Mesh(np.asarray(devices), ('data',))
+  replicated, batch_sharding = NamedSharding(mesh, P()), NamedSharding(mesh, P('data'))
+  state = jax.device_put(create_train_state(config, jax.random.PRNGKey(config.seed)), replicated)
+  manager = ocp.CheckpointManager(
+      (workdir / 'checkpoints').absolute(),
+      options=ocp.CheckpointManagerOptions(max_to_keep=t.keep_checkpoints,
+                                           save_interval_steps=t.checkpoint_every))
+  if manager.latest_step() is not None:
+    abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, state)
+    state = manager.restore(manager.latest_step(), args=ocp.args.StandardRestore(abstract))
+    print(f'resumed from step {int(state.step)}')
+  start = int(state.step)
+
+  if t.data_on_device not in ('auto', 'device', 'host'):
+    raise ValueError(f'unknown train.data_on_device {t.data_on_device!r}: choose auto, '
+                     f'device or host')
+  on_device = t.data_on_device == 'device' or (
+      t.data_on_device == 'auto' and input_pipeline.nbytes(train_source) <= t.max_device_bytes)
+  step_fn = functools.partial(train_step, config)
+  if on_device:
+    data = jax.device_put(input_pipeline.read_all(train_source), replicated)
+
+    def device_step(state, data, indices):
+      batch = jax.lax.with_sharding_constraint(input_pipeline.gather(data, indices),
+                                               batch_sharding)
+      return step_fn(state, batch)
+
+    jitted = jax.jit(device_step, donate_argnums=0)
+    next_batch = lambda step: (data, jnp.asarray(input_pipeline.batch_indices(
+        config.seed, step, t.batch_size, len(train_source))))
+    batches = None
+  else:
+    jitted = jax.jit(step_fn, donate_argnums=0)
+    batches = input_pipeline.HostBatches(train_source, config.seed, t.batch_size, start,
+                                         batch_sharding)
+    next_batch = lambda step: (next(batches),)
+
+  from tensorboardX import SummaryWriter  # pylint: disable=g-import-not-at-top
+  writer = SummaryWriter(str(workdir / 'tensorboard'))
+  log = (workdir / 'metrics.jsonl').open('a')
+  end = t.num_steps if stop_after is None else min(stop_after, t.num_steps)
+  acc = None
+  bar = tqdm.tqdm(total=t.num_steps, initial=start, desc='train', unit='step')
+  tic, last = time.perf_counter(), start
+  try:
+    for step in range(start, end):
+      state, metrics = jitted(state, *next_batch(step))
+      acc = (_Accumulator.empty(metrics) if acc is None else acc).add(metrics, step)
+      done = step + 1
+      if done % t.log_every == 0 or done == end:
+        host = jax.device_get(acc)
+        if host.bad_step >= 0:
+          raise NonFiniteLoss(f'loss is not finite at step {int(host.bad_step)}')
+        rate = (done - last) * t.batch_size / (time.perf_counter() - tic)
+        row = dict(step=done, **{k: float(v) / int(host.count) for k, v in host.sums.items()},
+                   samples_per_s=rate)
+        log.write(json.dumps(row) + '\n')
+        log.flush()
+        for k, v in row.items():
+          if k != 'step':
+            writer.add_scalar(f'train/{k}', v, done)
+        bar.set_postfix(loss=f'{row["loss"]:.3f}', rate=f'{rate:.0f}/s')
+        acc, tic, last = None, time.perf_counter(), done
+      if done % t.eval_every == 0 and done != end:
+        val = evaluate(config, state.params, val_source, mesh, t.eval_batches)
+        _log_eval(log, writer, done, val)
+      manager.save(done, args=ocp.args.StandardSave(state))
+      bar.update()
+  finally:
+    bar.close()
+    if batches is not None:
+      batches.close()
+  manager.wait_until_finished()
+  summary = dict(step=int(state.step), workdir=str(workdir), data_dir=str(data_dir),
+                 data_on_device=bool(on_device), devices=len(devices))
+  if int(state.step) >= t.num_steps:
+    if manager.latest_step() != int(state.step):
+      manager.save(int(state.step), args=ocp.args.StandardSave(state), force=True)
+      manager.wait_until_finished()
+    val = evaluate(config, state.params, val_source, mesh, 0)
+    _log_eval(log, writer, int(state.step), val)
+    d = config.data
+    summary.update(validation=val, chance=dict(location_acc=1 / d.location_grid ** 2,
+                                               angle_acc=1 / d.angle_bins))
+  log.close()
+  writer.close()
+  manager.close()
+  return summary
+
+
+def _log_eval(log, writer, step, val):
+  log.write(json.dumps(dict(step=step, split='validation', **val)) + '\n')
+  log.flush()
+  for k, v in val.items():
+    writer.add_scalar(f'validation/{k}', v, step)
