@@ -12,6 +12,7 @@ import jax
 import pytest
 
 from poke_jax.configs import default
+from poke_jax.data import dataset
 from poke_jax.sim import probes
 from poke_jax.sim import world as world_lib
 
@@ -36,3 +37,14 @@ def world(tiny_config):
 def fns(world):
   """jit(vmap(...)) of the world's pure functions, for batches of BATCH worlds."""
   return probes.batched(world)
+
+
+@pytest.fixture(scope='session')
+def tiny_dataset(tmp_path_factory):
+  """(config, data_dir, summary) of a tiny dataset generated with the C engine."""
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.data.backend = 'mujoco'
+  data_dir = tmp_path_factory.mktemp('data')
+  summary = dataset.generate(config, data_dir)
+  return config, data_dir, summary

@@ -93,16 +93,6 @@ def test_c_engine_reset_matches_mjx_layout(world, fns):
   assert np.abs(diff[mask]).max() < 2e-3
 
 
-@pytest.fixture(scope='module')
-def tiny_dataset(tmp_path_factory):
-  config = default.get_config('tiny')
-  with config.unlocked():
-    config.data.backend = 'mujoco'
-  data_dir = tmp_path_factory.mktemp('data')
-  summary = dataset.generate(config, data_dir)
-  return config, data_dir, summary
-
-
 def test_dataset_loads_with_all_features(tiny_dataset):
   config, data_dir, summary = tiny_dataset
   assert 'pairs/s' in summary and '% of pokes moved' in summary

@@ -169,6 +169,11 @@ def builder(config, data_dir: str | pathlib.Path) -> PokeDataset:
   return PokeDataset(config, data_dir=str(data_dir))
 
 
+def is_complete(data_dir: str | pathlib.Path) -> bool:
+  """Whether `data_dir` holds a complete (fully written) poke dataset."""
+  return (pathlib.Path(data_dir) / NAME / str(PokeDataset.VERSION) / 'dataset_info.json').is_file()
+
+
 def check_existing(config, data_dir: pathlib.Path) -> bool:
   """True if a complete dataset of this config exists; raises if one of another does."""
   version_dir = data_dir / NAME / str(PokeDataset.VERSION)

@@ -145,8 +145,10 @@ def evaluate(config, params, source, mesh, max_batches: int = 0) -> dict[str, fl
 
 
 def ensure_dataset(config, workdir: pathlib.Path) -> pathlib.Path:
+  """The dataset to train on: any complete one in data_dir (checked against the model by
+  `_check_dataset`), else one generated there from `config`."""
   data_dir = pathlib.Path(config.train.data_dir) if config.train.data_dir else workdir / 'data'
-  if not dataset.check_existing(config, data_dir):
+  if not dataset.is_complete(data_dir):
     print(f'no dataset in {data_dir}: generating it')
     print(dataset.generate(config, data_dir))
   return data_dir
@@ -163,6 +165,7 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
     stop_after: stop after this global step (as if killed), for tests.
   """
   workdir = pathlib.Path(workdir)
+  workdir.mkdir(parents=True, exist_ok=True)
   t = config.train
   devices = jax.devices()
   if t.batch_size % len(devices):
