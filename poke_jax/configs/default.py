@@ -3,6 +3,8 @@
 Variants:
   default: CPU-friendly 64x64 world with the 16 training objects, 1 to 3 in a scene.
   tiny: a small pool and short pokes for tests.
+  paper: the paper's setting: 227 x 227 images, AlexNet's five convolutions, 100K pokes,
+    batch 256, bf16 compute.
 """
 
 import ml_collections
@@ -134,7 +136,19 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.train.eval_batches = 1
     config.train.checkpoint_every = 2
     config.train.warmup_steps = 2
+  elif variant == 'paper':
+    config.render.height = config.render.width = 227
+    config.model.encoder = ml_collections.ConfigDict(dict(
+        features=(96, 256, 384, 384, 256), conv1_kernel=11, conv1_stride=4, conv2_kernel=5))
+    config.model.feature_dim = 0          # x_t is AlexNet's pool5 (6 x 6 x 256).
+    config.model.inverse_hidden = 1024
+    config.model.forward_hidden = 1024
+    config.model.dtype = 'bfloat16'
+    config.train.batch_size = 256
+    config.train.eval_batch_size = 256
+    config.train.num_steps = 20000
+    config.train.learning_rate = 1e-4
   else:
-    raise ValueError(f'unknown config variant {variant!r}: choose default or tiny')
+    raise ValueError(f'unknown config variant {variant!r}: choose default, tiny or paper')
   config.lock()
   return config

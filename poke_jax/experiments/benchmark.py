@@ -10,6 +10,7 @@ Compile time is reported separately and excluded from the rates.
 
 from __future__ import annotations
 
+import functools
 import time
 
 import jax
@@ -20,13 +21,14 @@ from poke_jax.experiments import cli
 from poke_jax.sim import probes
 from poke_jax.sim import world as world_lib
 
-BENCHMARKS = ('world',)
+BENCHMARKS = ('world', 'train')
 
 cli.define_flags()
 flags.DEFINE_enum('only', 'world', BENCHMARKS, 'Which benchmark to run.')
 flags.DEFINE_integer('batch', 64, 'Worlds per batch.')
 flags.DEFINE_integer('repeats', 3, 'Timed repetitions (after one compile run).')
 flags.DEFINE_integer('pool', 0, 'Object pool of the config to compile.')
+flags.DEFINE_float('peak_tflops', 0.0, 'Peak FLOP rate for MFU (0: known GPUs only).')
 FLAGS = flags.FLAGS
 
 
@@ -66,14 +68,63 @@ def benchmark_world(config, batch: int, repeats: int, pool: int = 0) -> dict[str
   }
 
 
+# bf16 dense matrix rate per chip, as measured on the device machines (TFLOP/s).
+PEAK_TFLOPS = {'H100': 790.0, 'H200': 790.0}
+
+
+def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float]:
+  """Times `train_step` on random on-device batches of `train.batch_size` pairs."""
+  from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
+  b = config.train.batch_size
+  h, w = config.render.height, config.render.width
+  key = jax.random.key(0)
+  k1, k2, k3 = jax.random.split(key, 3)
+  d = config.data
+  batch = dict(
+      image_before=jax.random.randint(k1, (b, h, w, 3), 0, 256).astype(np.uint8),
+      image_after=jax.random.randint(k2, (b, h, w, 3), 0, 256).astype(np.uint8),
+      location_bin=jax.random.randint(k3, (b,), 0, d.location_grid ** 2),
+      angle_bin=jax.random.randint(k3, (b,), 0, d.angle_bins),
+      length_bin=jax.random.randint(k3, (b,), 0, d.length_bins + 1),
+      poke=jax.random.uniform(k3, (b, 4)) * 0.1)
+  state = trainer.create_train_state(config, jax.random.PRNGKey(0))
+  step = jax.jit(functools.partial(trainer.train_step, config), donate_argnums=0)
+  compiled = step.lower(state, batch).compile()
+  cost = compiled.cost_analysis()
+  cost = cost[0] if isinstance(cost, (list, tuple)) else cost
+  flops = float(cost.get('flops', 0.0)) if cost else 0.0
+  (state, _), t_compile = _timed(step, state, batch)
+  steps = max(5, 20 * repeats)
+  start = time.perf_counter()
+  for _ in range(steps):
+    state, metrics = step(state, batch)
+  jax.block_until_ready(metrics)
+  seconds = time.perf_counter() - start
+  kind = jax.devices()[0].device_kind
+  peak = peak_tflops or next((v for k, v in PEAK_TFLOPS.items() if k in kind), 0.0)
+  rate = flops * steps / seconds
+  out = {'batch': b, 'device': kind, 'first_call_s incl. compile': t_compile,
+         'samples_per_s': b * steps / seconds, 'step_ms': 1e3 * seconds / steps,
+         'gflop_per_sample (XLA cost analysis)': flops / b / 1e9,
+         'achieved_tflops': rate / 1e12}
+  out['mfu_percent'] = 100 * rate / (peak * 1e12) if peak else float('nan')
+  return out
+
+
 def main(argv):
   del argv
   if FLAGS.batch <= 0 or FLAGS.repeats <= 0:
     raise cli.UserError('--batch and --repeats must be positive')
   config = FLAGS.config
-  print(f'world benchmark: variant={config.variant} pool={FLAGS.pool} batch={FLAGS.batch} '
-        f'image={config.render.height}x{config.render.width} device={jax.devices()[0]}')
-  for name, value in benchmark_world(config, FLAGS.batch, FLAGS.repeats, FLAGS.pool).items():
+  if FLAGS.only == 'train':
+    print(f'train benchmark: variant={config.variant} batch={config.train.batch_size} '
+          f'image={config.render.height}x{config.render.width} dtype={config.model.dtype}')
+    results = benchmark_train(config, FLAGS.repeats, FLAGS.peak_tflops)
+  else:
+    print(f'world benchmark: variant={config.variant} pool={FLAGS.pool} batch={FLAGS.batch} '
+          f'image={config.render.height}x{config.render.width} device={jax.devices()[0]}')
+    results = benchmark_world(config, FLAGS.batch, FLAGS.repeats, FLAGS.pool)
+  for name, value in results.items():
     if isinstance(value, float):
       value = f'{value:,.1f}'
     elif isinstance(value, tuple):
