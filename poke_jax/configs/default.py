@@ -52,7 +52,7 @@ def data_config() -> ml_collections.ConfigDict:
   """Random-poke dataset synthesis (`python -m poke_jax.experiments.generate`)."""
   return ml_collections.ConfigDict(dict(
       backend='auto',               # 'mjx', 'mujoco' (C engine) or 'auto' (GPU: mjx, CPU: mujoco).
-      num_pokes=100_000,            # Pairs over all splits (rounded up to whole episodes).
+      num_pokes=15_000,             # Pairs over all splits (rounded up to whole episodes).
       pokes_per_episode=10,         # K pokes in a row per scene.
       validation_fraction=0.05,     # Of the episodes (scenes), held out.
       test_fraction=0.05,
@@ -69,7 +69,7 @@ def data_config() -> ml_collections.ConfigDict:
 def model_config() -> ml_collections.ConfigDict:
   """The joint model; the encoder is AlexNet's five convolutions scaled to 64 x 64."""
   return ml_collections.ConfigDict(dict(
-      encoder=dict(features=(48, 128, 192, 192, 128), conv1_kernel=5, conv1_stride=2,
+      encoder=dict(features=(32, 64, 96, 96, 64), conv1_kernel=5, conv1_stride=2,
                    conv2_kernel=5),
       feature_dim=256,              # Projection of conv5 to x_t (0: flattened conv5).
       inverse_hidden=512,
@@ -83,13 +83,13 @@ def train_config() -> ml_collections.ConfigDict:
   return ml_collections.ConfigDict(dict(
       data_dir='',                  # '' is WORKDIR/data (generated there if missing).
       batch_size=64,
-      num_steps=3000,
+      num_steps=1500,
       learning_rate=1e-3,
       warmup_steps=100,
       schedule='cosine',            # 'cosine' or 'constant' (after warmup).
       grad_clip=1.0,
       log_every=50,
-      eval_every=1000,
+      eval_every=500,
       eval_batch_size=64,
       eval_batches=20,              # Per periodic evaluation (0: the whole split); the
                                     # final evaluation always reads the whole split.
@@ -148,6 +148,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.train.eval_batch_size = 256
     config.train.num_steps = 20000
     config.train.learning_rate = 1e-4
+    config.data.num_pokes = 100_000
   else:
     raise ValueError(f'unknown config variant {variant!r}: choose default, tiny or paper')
   config.lock()
