@@ -230,3 +230,16 @@ def test_show_data_without_dataset(tmp_path):
                            str(tmp_path)], capture_output=True, text=True, cwd=ROOT, timeout=600)
   assert result.returncode == 1
   assert 'no complete poke dataset' in result.stderr
+
+
+def test_large_splits_spill_to_disk_without_tensorflow(tiny_dataset, tmp_path, monkeypatch):
+  """Past the shuffler's memory buffer TFDS writes temporary files; no TensorFlow needed."""
+  from tensorflow_datasets.core import shuffle
+  monkeypatch.setattr(shuffle, 'MAX_MEM_BUFFER_SIZE', 10_000)
+  config, data_dir, _ = tiny_dataset
+  dataset.generate(config, tmp_path)
+  assert 'tensorflow' not in sys.modules
+  a, b = dataset.load(data_dir)['train'], dataset.load(tmp_path)['train']
+  assert len(a) == len(b)
+  for i in range(0, len(a), 7):
+    np.testing.assert_array_equal(a[i]['image_after'], b[i]['image_after'])

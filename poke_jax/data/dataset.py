@@ -23,10 +23,12 @@ import tensorflow_datasets as tfds
 import tqdm
 
 from poke_jax.data import collect
+from poke_jax.data import tfds_compat
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
 
 NAME = 'poke_dataset'
+tfds_compat.install()
 SPLITS = ('train', 'validation', 'test')
 
 
