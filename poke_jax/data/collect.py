@@ -114,7 +114,13 @@ class Collector:
     self.library_ids = np.array([library.index(n) for n in self.world.object_names], np.int32)
     world = self.world
     h, w = config.render.height, config.render.width
-    render = jax.vmap(lambda xpos, xmat: world.renderer(xpos, xmat))
+    def render_one(xpos, xmat, episode_key, image_key):
+      # Domain randomization (off by default) is drawn once per episode, so that both
+      # images of a pair share camera and light; sensor noise is drawn per image.
+      params = world.randomized_render_params(jax.random.fold_in(episode_key, -1 % 2**31))
+      return world.renderer(xpos, xmat, params, image_key)
+
+    render = jax.vmap(render_one)
 
     def sample(frames, keys):
       action, pixel, found = jax.vmap(lambda f, k: sample_poke(world, f, k))(frames, keys)
@@ -141,7 +147,8 @@ class Collector:
     base = jax.random.key(cfg.seed)
     ep_keys = jax.vmap(lambda e: jax.random.fold_in(base, e))(jnp.asarray(episode_ids))
     state = self.backend.reset(jax.vmap(lambda k: jax.random.fold_in(k, 0))(ep_keys))
-    frame = self._render(*self.backend.geoms(state))
+    image_keys = lambda i: jax.vmap(lambda k: jax.random.fold_in(k, 1_000_000 + i))(ep_keys)
+    frame = self._render(*self.backend.geoms(state), ep_keys, image_keys(0))
     pos, quat = self.backend.pose(state)
     mask = np.asarray(state.object_mask)
     for step in range(cfg.data.pokes_per_episode):
@@ -149,7 +156,11 @@ class Collector:
       poke = jax.device_get(self._sample(frame, keys[:, 0]))
       skip = np.asarray(jax.vmap(jax.random.uniform)(keys[:, 1])) < cfg.data.no_poke_fraction
       state = self.backend.poke(state, jnp.asarray(poke['action']), skip)
-      after = self._render(*self.backend.geoms(state))
+      after = self._render(*self.backend.geoms(state), ep_keys, image_keys(step + 1))
+      if cfg.render.noise_std > 0:  # A no-poke pair shows the very same image twice.
+        after = jax.tree_util.tree_map(
+            lambda a, b: jnp.where(jnp.asarray(skip).reshape((-1,) + (1,) * (a.ndim - 1)), a, b),
+            frame, after)
       pos2, quat2 = self.backend.pose(state)
       ids, present, p0, q0 = self._compact(mask, pos, quat)
       _, _, p1, q1 = self._compact(mask, pos2, quat2)

@@ -75,10 +75,11 @@ def features(config) -> tfds.features.FeaturesDict:
 
 def config_fingerprint(config) -> str:
   """The parts of the config that determine the dataset, as canonical JSON."""
+  data = {k: v for k, v in config.data.to_dict().items()
+          if k not in ('batch_size', 'num_threads')}
+  data['backend'] = resolve_backend(config)
   return json.dumps(dict(seed=config.seed, sim=config.sim.to_dict(),
-                         render=config.render.to_dict(),
-                         data={k: v for k, v in config.data.to_dict().items()
-                               if k not in ('batch_size', 'num_threads')}),
+                         render=config.render.to_dict(), data=data),
                     sort_keys=True, default=list)
 
 
@@ -197,6 +198,10 @@ def validate(config) -> None:
   render_lib.check_image_size(config.render.height, config.render.width)
   if not 0 <= config.data.no_poke_fraction < 1:
     raise ValueError(f'data.no_poke_fraction={config.data.no_poke_fraction} must be in [0, 1)')
+  if not 1 <= config.sim.min_settle_steps <= config.sim.settle_steps:
+    raise ValueError(f'sim.min_settle_steps={config.sim.min_settle_steps} and '
+                     f'sim.settle_steps={config.sim.settle_steps} must satisfy '
+                     f'1 <= min_settle_steps <= settle_steps')
   if config.data.batch_size <= 0:
     raise ValueError(f'data.batch_size={config.data.batch_size} must be positive')
 

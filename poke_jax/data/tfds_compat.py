@@ -11,6 +11,7 @@ written to local paths, which is all this project does.
 from __future__ import annotations
 
 import os
+import resource
 import types
 
 from tensorflow_datasets.core import shuffle
@@ -37,3 +38,8 @@ def install() -> None:
     import tensorflow  # pylint: disable=g-import-not-at-top,unused-import
   except ImportError:
     shuffle.tf = _LOCAL_TF
+    # The spill keeps one file per bucket open (shuffle.BUCKETS_NUMBER, 1,000).
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    want = shuffle.BUCKETS_NUMBER + 256
+    if soft < want and (hard == resource.RLIM_INFINITY or hard >= want):
+      resource.setrlimit(resource.RLIMIT_NOFILE, (want, hard))

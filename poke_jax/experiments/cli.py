@@ -20,8 +20,9 @@ from ml_collections import config_flags
 
 DEFAULT_CONFIG = str(pathlib.Path(__file__).resolve().parents[1] / 'configs' / 'default.py')
 
-# Errors that mean "the input is wrong", reported without a traceback.
-USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, PermissionError, KeyError)
+# Errors that mean "the input (or the run it leads to) is wrong", reported in one line.
+USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, PermissionError, KeyError,
+               FloatingPointError)
 
 
 class UserError(Exception):

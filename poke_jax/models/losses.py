@@ -23,6 +23,9 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
                rng: jax.Array | None = None):
   """Sum of the three inverse cross-entropies plus fwd_weight times the forward L1.
 
+  No-poke pairs (length bin `data.length_bins`) count in the length head only; location
+  and angle losses and accuracies average over executed pokes.
+
   Args:
     params: model parameters.
     model: a `PokeModel`.
@@ -34,21 +37,34 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
   Returns:
     (loss, metrics) with per-head cross-entropies, top-1 accuracies and the forward L1.
   """
-  u = normalize_poke(batch['poke'], config)
+  executed = batch['length_bin'] != config.data.length_bins   # False for no-poke pairs.
+  # A no-poke pair's location and angle are of a poke never executed: they carry no
+  # signal, so those heads skip them, and the forward model sees u = 0 ("no poke"),
+  # a code no real poke has (cos and sin of theta are never both 0).
+  u = normalize_poke(batch['poke'], config) * executed[:, None]
   x_t, x_next, x_pred, (loc, ang, length) = model.apply(
       {'params': params}, batch['image_before'], batch['image_after'], batch['location_bin'],
       batch['angle_bin'], u, rngs={} if rng is None else {'dropout': rng})
-  ce = lambda logits, labels: optax.softmax_cross_entropy_with_integer_labels(
-      logits.astype(jnp.float32), labels).mean()
-  acc = lambda logits, labels: jnp.mean(jnp.argmax(logits, -1) == labels)
-  l_loc, l_ang = ce(loc, batch['location_bin']), ce(ang, batch['angle_bin'])
+  weight = executed.astype(jnp.float32)
+  count = jnp.maximum(weight.sum(), 1.0)
+
+  def ce(logits, labels, w=None):
+    per = optax.softmax_cross_entropy_with_integer_labels(logits.astype(jnp.float32), labels)
+    return per.mean() if w is None else jnp.sum(per * w) / count
+
+  def acc(logits, labels, w=None):
+    hit = (jnp.argmax(logits, -1) == labels).astype(jnp.float32)
+    return hit.mean() if w is None else jnp.sum(hit * w) / count
+
+  l_loc = ce(loc, batch['location_bin'], weight)
+  l_ang = ce(ang, batch['angle_bin'], weight)
   l_len = ce(length, batch['length_bin'])
   inverse = l_loc + l_ang + l_len
   forward = jnp.mean(jnp.abs(x_pred.astype(jnp.float32) - x_next.astype(jnp.float32)))
   loss = inverse + config.model.fwd_weight * forward
   metrics = dict(loss=loss, inverse_loss=inverse, forward_l1=forward, location_ce=l_loc,
                  angle_ce=l_ang, length_ce=l_len,
-                 location_acc=acc(loc, batch['location_bin']),
-                 angle_acc=acc(ang, batch['angle_bin']),
+                 location_acc=acc(loc, batch['location_bin'], weight),
+                 angle_acc=acc(ang, batch['angle_bin'], weight),
                  length_acc=acc(length, batch['length_bin']))
   return loss, metrics

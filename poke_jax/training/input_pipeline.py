@@ -62,16 +62,22 @@ class HostBatches:
 
     def work():
       step = start_step
-      while not self._stop.is_set():
-        batch = read(source, batch_indices(seed, step, batch_size, len(source)))
-        self._queue.put(jax.device_put(batch, sharding))
-        step += 1
+      try:
+        while not self._stop.is_set():
+          batch = read(source, batch_indices(seed, step, batch_size, len(source)))
+          self._queue.put(jax.device_put(batch, sharding))
+          step += 1
+      except Exception as e:  # pylint: disable=broad-except
+        self._queue.put(e)    # Re-raised by __next__ instead of hanging it.
 
     self._thread = threading.Thread(target=work, daemon=True)
     self._thread.start()
 
   def __next__(self):
-    return self._queue.get()
+    item = self._queue.get()
+    if isinstance(item, Exception):
+      raise item
+    return item
 
   def close(self):
     self._stop.set()

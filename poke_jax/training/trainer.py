@@ -121,20 +121,42 @@ def _check_dataset(config, source) -> None:
       raise ValueError(f'dataset field {key} value {int(ex[key])} is outside the model\'s '
                        f'{limit} classes')
   if stored is not None:
-    for key in ('location_grid', 'angle_bins', 'length_bins'):
-      if stored.data[key] != config.data[key]:
-        raise ValueError(f'dataset was built with data.{key}={stored.data[key]}, the model '
-                         f'has data.{key}={config.data[key]}')
+    pairs = [(f'data.{k}', stored.data[k], config.data[k])
+             for k in ('location_grid', 'angle_bins', 'length_bins')]
+    pairs += [(f'sim.{k}', tuple(np.ravel(stored.sim[k])), tuple(np.ravel(config.sim[k])))
+              for k in ('poke_length', 'arena_half')]
+    for name, theirs, ours in pairs:
+      if theirs != ours:
+        raise ValueError(f'dataset was built with {name}={theirs}, the model has {name}={ours}')
 
 
-def evaluate(config, params, source, mesh, max_batches: int = 0) -> dict[str, float]:
-  """Mean validation metrics over (up to `max_batches` batches of) a split."""
+def validate(config, num_devices: int) -> None:
+  """Raises ValueError naming the first bad training setting, before any work."""
+  t = config.train
+  for name in ('batch_size', 'eval_batch_size'):
+    if t[name] <= 0 or t[name] % num_devices:
+      raise ValueError(f'train.{name}={t[name]} must be positive and divide evenly over '
+                       f'{num_devices} devices')
+  for name in ('num_steps', 'log_every', 'eval_every', 'checkpoint_every', 'keep_checkpoints'):
+    if t[name] <= 0:
+      raise ValueError(f'train.{name}={t[name]} must be positive')
+  if t.data_on_device not in ('auto', 'device', 'host'):
+    raise ValueError(f'unknown train.data_on_device {t.data_on_device!r}: choose auto, '
+                     f'device or host')
+  make_optimizer(config)
+  if config.data.validation_fraction <= 0:
+    raise ValueError('data.validation_fraction must be positive: training evaluates on '
+                     'the validation split')
+
+
+def evaluate(config, params, source, mesh, max_batches: int = 0, step=None) -> dict[str, float]:
+  """Mean validation metrics over the full batches (up to `max_batches`) of a split."""
   bs = config.train.eval_batch_size
   n = len(source) // bs if max_batches <= 0 else min(max_batches, len(source) // bs)
   if n == 0:
     raise ValueError(f'validation split has {len(source)} pairs, fewer than '
                      f'train.eval_batch_size={bs}')
-  step = jax.jit(functools.partial(eval_step, config))
+  step = step or jax.jit(functools.partial(eval_step, config))
   sharding = NamedSharding(mesh, P('data'))
   totals = None
   for i in range(n):
@@ -145,9 +167,16 @@ def evaluate(config, params, source, mesh, max_batches: int = 0) -> dict[str, fl
 
 
 def ensure_dataset(config, workdir: pathlib.Path) -> pathlib.Path:
-  """The dataset to train on: any complete one in data_dir (checked against the model by
-  `_check_dataset`), else one generated there from `config`."""
-  data_dir = pathlib.Path(config.train.data_dir) if config.train.data_dir else workdir / 'data'
+  """The dataset to train on: WORKDIR/data, generated from `config` unless already there
+  (a dataset of another config there is an error); or any complete dataset at
+  `train.data_dir` (checked against the model by `_check_dataset`)."""
+  if not config.train.data_dir:
+    data_dir = workdir / 'data'
+    if not dataset.check_existing(config, data_dir):  # Refuses one of another config.
+      print(f'no dataset in {data_dir}: generating it')
+      print(dataset.generate(config, data_dir))
+    return data_dir
+  data_dir = pathlib.Path(config.train.data_dir)
   if not dataset.is_complete(data_dir):
     print(f'no dataset in {data_dir}: generating it')
     print(dataset.generate(config, data_dir))
@@ -165,12 +194,10 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
     stop_after: stop after this global step (as if killed), for tests.
   """
   workdir = pathlib.Path(workdir)
-  workdir.mkdir(parents=True, exist_ok=True)
   t = config.train
   devices = jax.devices()
-  if t.batch_size % len(devices):
-    raise ValueError(f'train.batch_size={t.batch_size} must divide evenly over '
-                     f'{len(devices)} devices')
+  validate(config, len(devices))
+  workdir.mkdir(parents=True, exist_ok=True)
   data_dir = ensure_dataset(config, workdir)
   sources = dataset.load(data_dir)
   train_source, val_source = sources['train'], sources['validation']
@@ -190,9 +217,6 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
     print(f'resumed from step {int(state.step)}')
   start = int(state.step)
 
-  if t.data_on_device not in ('auto', 'device', 'host'):
-    raise ValueError(f'unknown train.data_on_device {t.data_on_device!r}: choose auto, '
-                     f'device or host')
   on_device = t.data_on_device == 'device' or (
       t.data_on_device == 'auto' and input_pipeline.nbytes(train_source) <= t.max_device_bytes)
   step_fn = functools.partial(train_step, config)
@@ -216,7 +240,12 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
 
   from tensorboardX import SummaryWriter  # pylint: disable=g-import-not-at-top
   writer = SummaryWriter(str(workdir / 'tensorboard'))
-  log = (workdir / 'metrics.jsonl').open('a')
+  log_path = workdir / 'metrics.jsonl'
+  if log_path.exists():  # Rows past the restored step belong to a run that was lost.
+    kept = [l for l in log_path.read_text().splitlines() if json.loads(l)['step'] <= start]
+    log_path.write_text(''.join(l + '\n' for l in kept))
+  log = log_path.open('a')
+  eval_fn = jax.jit(functools.partial(eval_step, config))
   end = t.num_steps if stop_after is None else min(stop_after, t.num_steps)
   acc = None
   bar = tqdm.tqdm(total=t.num_steps, initial=start, desc='train', unit='step')
@@ -226,7 +255,7 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
       state, metrics = jitted(state, *next_batch(step))
       acc = (_Accumulator.empty(metrics) if acc is None else acc).add(metrics, step)
       done = step + 1
-      if done % t.log_every == 0 or done == end:
+      if done % t.log_every == 0 or done == end or manager.should_save(done):
         host = jax.device_get(acc)
         if host.bad_step >= 0:
           raise NonFiniteLoss(f'loss is not finite at step {int(host.bad_step)}')
@@ -241,7 +270,7 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
         bar.set_postfix(loss=f'{row["loss"]:.3f}', rate=f'{rate:.0f}/s')
         acc, tic, last = None, time.perf_counter(), done
       if done % t.eval_every == 0 and done != end:
-        val = evaluate(config, state.params, val_source, mesh, t.eval_batches)
+        val = evaluate(config, state.params, val_source, mesh, t.eval_batches, eval_fn)
         _log_eval(log, writer, done, val)
       manager.save(done, args=ocp.args.StandardSave(state))
       bar.update()
@@ -256,7 +285,7 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
     if manager.latest_step() != int(state.step):
       manager.save(int(state.step), args=ocp.args.StandardSave(state), force=True)
       manager.wait_until_finished()
-    val = evaluate(config, state.params, val_source, mesh, 0)
+    val = evaluate(config, state.params, val_source, mesh, 0, eval_fn)
     _log_eval(log, writer, int(state.step), val)
     d = config.data
     summary.update(validation=val, chance=dict(location_acc=1 / d.location_grid ** 2,
