@@ -255,7 +255,10 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
       state, metrics = jitted(state, *next_batch(step))
       acc = (_Accumulator.empty(metrics) if acc is None else acc).add(metrics, step)
       done = step + 1
-      if done % t.log_every == 0 or done == end or manager.should_save(done):
+      saving = manager.should_save(done)
+      if saving and int(acc.bad_step) >= 0:  # Never checkpoint a non-finite state.
+        raise NonFiniteLoss(f'loss is not finite at step {int(acc.bad_step)}')
+      if done % t.log_every == 0 or done == end:
         host = jax.device_get(acc)
         if host.bad_step >= 0:
           raise NonFiniteLoss(f'loss is not finite at step {int(host.bad_step)}')
@@ -272,7 +275,8 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
       if done % t.eval_every == 0 and done != end:
         val = evaluate(config, state.params, val_source, mesh, t.eval_batches, eval_fn)
         _log_eval(log, writer, done, val)
-      manager.save(done, args=ocp.args.StandardSave(state))
+      if saving:
+        manager.save(done, args=ocp.args.StandardSave(state))
       bar.update()
   finally:
     bar.close()
