@@ -10,8 +10,6 @@ renderer's agreement with MuJoCo's C ray caster (same geom fraction, distance er
 import argparse
 
 import jax
-import jax.numpy as jnp
-import mujoco
 import numpy as np
 
 from poke_jax.configs import default
@@ -25,28 +23,15 @@ def mj_ray_agreement(world, qpos_batch, size):
   distance errors where they do."""
   renderer = render_lib.Renderer(world.mj_model, 'kinect', size, size)
   render = jax.jit(renderer)
-  origins, dirs = (np.asarray(x, np.float64) for x in renderer.pixel_rays(renderer.default_params()))
-  group = np.zeros(6, np.uint8)
-  group[[0, 1, 4]] = 1  # The renderer's default groups: world, objects, finger.
   same = total = 0
   errors = []
   for qpos in qpos_batch:
-    d = mujoco.MjData(world.mj_model)
-    d.qpos[:] = np.asarray(qpos, np.float64)
-    mujoco.mj_forward(world.mj_model, d)
-    frame = render(jnp.asarray(d.geom_xpos, jnp.float32),
-                   jnp.asarray(d.geom_xmat.reshape(-1, 3, 3), jnp.float32))
-    geom = np.zeros(len(dirs), np.int32)
-    dist = np.zeros(len(dirs))
-    mujoco.mj_multiRay(world.mj_model, d, origins[0], dirs.reshape(-1), group, 1, -1, geom,
-                       dist, None, len(dirs), 1e3)
-    ours = np.asarray(frame.geom_id).reshape(-1)
+    ours, ours_dist, geom, dist = probes.renderer_vs_mj_ray(world, renderer, qpos, render)
     same += np.sum(ours == geom)
     total += len(geom)
     both = (ours == geom) & (geom >= 0)
-    errors.append(np.abs(np.asarray(frame.distance).reshape(-1)[both] - dist[both]))
-  errors = np.concatenate(errors)
-  return same / total, errors
+    errors.append(np.abs(ours_dist[both] - dist[both]))
+  return same / total, np.concatenate(errors)
 
 
 def main():

@@ -1,34 +1,12 @@
 """The JAX renderer agrees with MuJoCo's C ray caster and behaves as configured."""
 
 import jax
-import jax.numpy as jnp
-import mujoco
 import numpy as np
 import pytest
 
 from conftest import BATCH
+from poke_jax.sim import probes
 from poke_jax.sim import render as render_lib
-
-
-def _c_pose(world, qpos):
-  """MuJoCo C kinematics for one world's qpos."""
-  d = mujoco.MjData(world.mj_model)
-  d.qpos[:] = np.asarray(qpos, np.float64)
-  mujoco.mj_forward(world.mj_model, d)
-  return d
-
-
-def _mj_rays(world, d, renderer, params):
-  """mj_multiRay through the renderer's pixel rays: (geom ids, distances)."""
-  origins, dirs = (np.asarray(x, np.float64) for x in renderer.pixel_rays(params))
-  n = len(dirs)
-  geomgroup = np.zeros(6, np.uint8)
-  geomgroup[[0, 1, 4]] = 1
-  geom = np.zeros(n, np.int32)
-  dist = np.zeros(n, np.float64)
-  mujoco.mj_multiRay(world.mj_model, d, origins[0], dirs.reshape(-1), geomgroup, 1, -1, geom,
-                     dist, None, n, 1e3)
-  return geom, dist
 
 
 @pytest.fixture(scope='module')
@@ -43,15 +21,10 @@ def test_agrees_with_mj_ray(world, scenes, size):
   renderer = render_lib.Renderer(world.mj_model, 'kinect', size, size,
                                  geom_object=world.geom_object)
   render = jax.jit(renderer)
-  params = renderer.default_params()
   same, total, depth_errors = 0, 0, []
   for b in range(3):
-    d = _c_pose(world, scenes.data.qpos[b])
-    frame = render(jnp.asarray(d.geom_xpos, jnp.float32),
-                   jnp.asarray(d.geom_xmat.reshape(-1, 3, 3), jnp.float32))
-    geom, dist = _mj_rays(world, d, renderer, params)
-    ours = np.asarray(frame.geom_id).reshape(-1)
-    ours_dist = np.asarray(frame.distance).reshape(-1)
+    ours, ours_dist, geom, dist = probes.renderer_vs_mj_ray(world, renderer,
+                                                            scenes.data.qpos[b], render)
     same += np.sum(ours == geom)
     total += len(geom)
     both = (ours == geom) & (geom >= 0)

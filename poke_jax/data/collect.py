@@ -60,6 +60,14 @@ def sample_poke(world: world_lib.PokeWorld, frame, key: jax.Array):
   return jnp.concatenate([p, jnp.stack([theta, length])]), pixel, found
 
 
+def keep_where(skip, old, new):
+  """Per world of a batch: `old` where skip [B] is True, else `new` (numpy or JAX pytrees)."""
+  xp = np if isinstance(jax.tree_util.tree_leaves(old)[0], np.ndarray) else jnp
+  return jax.tree_util.tree_map(
+      lambda a, b: xp.where(xp.asarray(skip).reshape((-1,) + (1,) * (a.ndim - 1)), a, b),
+      old, new)
+
+
 class _MjxBackend:
   def __init__(self, world):
     self.fns = probes.batched(world)
@@ -68,9 +76,7 @@ class _MjxBackend:
     return self.fns['reset'](keys)
 
   def poke(self, state, actions, skip):
-    new = self.fns['poke'](state, actions)
-    return jax.tree_util.tree_map(
-        lambda a, b: jnp.where(skip.reshape((-1,) + (1,) * (a.ndim - 1)), a, b), state, new)
+    return keep_where(skip, state, self.fns['poke'](state, actions))
 
   def pose(self, state):
     return tuple(np.asarray(x) for x in self.fns['pose'](state))
@@ -88,9 +94,9 @@ class _CpuBackend:
 
   def poke(self, state, actions, skip):
     new = self.physics.poke(state, actions)
-    keep = lambda a, b: np.where(skip.reshape((-1,) + (1,) * (a.ndim - 1)), a, b)
-    return cpu_physics.CpuState(keep(state.qpos, new.qpos), keep(state.qvel, new.qvel),
-                                state.object_mask, keep(np.zeros_like(new.num_steps), new.num_steps))
+    qpos, qvel, steps = keep_where(skip, (state.qpos, state.qvel, np.zeros_like(new.num_steps)),
+                                   (new.qpos, new.qvel, new.num_steps))
+    return cpu_physics.CpuState(qpos, qvel, state.object_mask, steps)
 
   def pose(self, state):
     return self.physics.object_pose(state)
@@ -158,9 +164,7 @@ class Collector:
       state = self.backend.poke(state, jnp.asarray(poke['action']), skip)
       after = self._render(*self.backend.geoms(state), ep_keys, image_keys(step + 1))
       if cfg.render.noise_std > 0:  # A no-poke pair shows the very same image twice.
-        after = jax.tree_util.tree_map(
-            lambda a, b: jnp.where(jnp.asarray(skip).reshape((-1,) + (1,) * (a.ndim - 1)), a, b),
-            frame, after)
+        after = keep_where(skip, frame, after)
       pos2, quat2 = self.backend.pose(state)
       ids, present, p0, q0 = self._compact(mask, pos, quat)
       _, _, p1, q1 = self._compact(mask, pos2, quat2)

@@ -11,9 +11,11 @@ from typing import Callable
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 
 from poke_jax.sim import actions
+from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
 
 
@@ -113,3 +115,29 @@ def missing_pokes(world, fns, slots, batch: int, rng: np.random.Generator):
   turn = np.where(mask, np.abs(_wrap(np.asarray(world_lib.yaw_from_quat(q1)
                                                 - world_lib.yaw_from_quat(q0)))), 0)
   return shift.max(1), turn.max(1)
+
+
+def renderer_vs_mj_ray(world, renderer: render_lib.Renderer, qpos, render=None):
+  """Our renderer and MuJoCo's C `mj_multiRay` on the same pixel rays of one scene.
+
+  Both see the geom poses of MuJoCo C kinematics for `qpos`, so only ray casting is
+  compared. `render` is a jitted `renderer` to reuse across calls.
+
+  Returns:
+    (our geom ids, our distances, mj geom ids, mj distances), each [H * W].
+  """
+  m = world.mj_model
+  d = mujoco.MjData(m)
+  d.qpos[:] = np.asarray(qpos, np.float64)
+  mujoco.mj_forward(m, d)
+  frame = (render or renderer)(jnp.asarray(d.geom_xpos, jnp.float32),
+                               jnp.asarray(d.geom_xmat.reshape(-1, 3, 3), jnp.float32))
+  origins, dirs = (np.asarray(x, np.float64) for x in renderer.pixel_rays(renderer.default_params()))
+  groups = np.zeros(6, np.uint8)
+  groups[list(renderer.groups)] = 1
+  geom = np.zeros(len(dirs), np.int32)
+  dist = np.zeros(len(dirs))
+  mujoco.mj_multiRay(m, d, origins[0], dirs.reshape(-1), groups, 1, -1, geom, dist, None,
+                     len(dirs), 1e3)
+  return (np.asarray(frame.geom_id).reshape(-1), np.asarray(frame.distance).reshape(-1),
+          geom, dist)

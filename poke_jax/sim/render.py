@@ -106,6 +106,7 @@ class Renderer:
     if cam < 0:
       raise ValueError(f'unknown camera {camera!r}')
     self.height, self.width = height, width
+    self.groups = tuple(groups)
     self.shadows, self.noise_std = shadows, noise_std
     self.geom_ids = raycast.visible_geoms(m, groups)
     self.geoms = raycast.make_geom_set(m, self.geom_ids)

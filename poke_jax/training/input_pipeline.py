@@ -13,6 +13,7 @@ a resumed run reads exactly what an uninterrupted one would. Two modes
 
 from __future__ import annotations
 
+import functools
 import queue
 import threading
 
@@ -24,6 +25,11 @@ TRAIN_FEATURES = ('image_before', 'image_after', 'location_bin', 'angle_bin', 'l
                   'poke')
 
 
+@functools.lru_cache(maxsize=2)
+def _permutation(seed: int, epoch: int, size: int) -> np.ndarray:
+  return np.random.default_rng([seed, epoch]).permutation(size)
+
+
 def batch_indices(seed: int, step: int, batch_size: int, size: int) -> np.ndarray:
   """Indices of the pairs of training step `step`: consecutive slices of per-epoch
   permutations (a batch may straddle two epochs)."""
@@ -31,7 +37,7 @@ def batch_indices(seed: int, step: int, batch_size: int, size: int) -> np.ndarra
   out = []
   while len(out) < batch_size:
     epoch, offset = divmod(start + len(out), size)
-    perm = np.random.default_rng([seed, epoch]).permutation(size)
+    perm = _permutation(seed, epoch, size)
     out.extend(perm[offset:offset + batch_size - len(out)])
   return np.asarray(out, np.int64)
 
