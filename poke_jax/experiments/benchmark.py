@@ -5,6 +5,9 @@
 
 world: physics steps/s (MJX steps of all worlds in a batch, inside `jit(vmap(poke))`),
 pokes/s, and rendered images/s (`jit(vmap(render))`), on whatever device JAX picked.
+data: dataset-synthesis pairs/s including both images and labels (`Collector.episodes`,
+no disk writes), for each physics backend at 64x64 and 227x227 (`--backends`, `--sizes`).
+train: training samples/s and model FLOPs utilization of `train_step`.
 Compile time is reported separately and excluded from the rates.
 """
 
@@ -21,13 +24,15 @@ from poke_jax.experiments import cli
 from poke_jax.sim import probes
 from poke_jax.sim import world as world_lib
 
-BENCHMARKS = ('world', 'train')
+BENCHMARKS = ('world', 'data', 'train')
 
 cli.define_flags()
 flags.DEFINE_enum('only', 'world', BENCHMARKS, 'Which benchmark to run.')
 flags.DEFINE_integer('batch', 64, 'Worlds per batch.')
 flags.DEFINE_integer('repeats', 3, 'Timed repetitions (after one compile run).')
 flags.DEFINE_integer('pool', 0, 'Object pool of the config to compile.')
+flags.DEFINE_list('backends', ['mujoco', 'mjx'], 'Physics backends of the data benchmark.')
+flags.DEFINE_list('sizes', ['64', '227'], 'Image sizes (square) of the data benchmark.')
 flags.DEFINE_float('peak_tflops', 0.0, 'Peak FLOP rate for MFU (0: known GPUs only).')
 FLAGS = flags.FLAGS
 
@@ -66,6 +71,28 @@ def benchmark_world(config, batch: int, repeats: int, pool: int = 0) -> dict[str
       'images_per_s': batch * repeats / render_time,
       'mean_steps_per_poke': steps / (batch * repeats),
   }
+
+
+def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) -> dict:
+  """Times `Collector.episodes` (physics, rendering, sampling, labels) on pool 0."""
+  from poke_jax.data import collect  # pylint: disable=g-import-not-at-top
+  config = config.copy_and_resolve_references()
+  with config.unlocked():
+    config.render.height = config.render.width = size
+  collector = collect.Collector(config, 0, backend)
+  pools = world_lib.num_pools(config.sim)
+  ids = lambda r: pools * (np.arange(batch) + r * batch)   # Episodes of pool 0.
+  start = time.perf_counter()
+  for _ in collector.episodes(ids(0)):
+    pass
+  first = time.perf_counter() - start
+  start, pairs = time.perf_counter(), 0
+  for r in range(1, repeats + 1):
+    for _ in collector.episodes(ids(r)):
+      pairs += 1
+  seconds = time.perf_counter() - start
+  return {'backend': backend, 'image': f'{size}x{size}', 'episodes per batch': batch,
+          'first batch s incl. compile': first, 'pairs_per_s': pairs / seconds}
 
 
 # bf16 dense matrix rate per chip, as measured on the device machines (TFLOP/s).
@@ -120,6 +147,15 @@ def main(argv):
     print(f'train benchmark: variant={config.variant} batch={config.train.batch_size} '
           f'image={config.render.height}x{config.render.width} dtype={config.model.dtype}')
     results = benchmark_train(config, FLAGS.repeats, FLAGS.peak_tflops)
+  elif FLAGS.only == 'data':
+    print(f'data benchmark: variant={config.variant} batch={FLAGS.batch} episodes x '
+          f'{config.data.pokes_per_episode} pokes, device={jax.devices()[0]}')
+    for backend in FLAGS.backends:
+      for size in FLAGS.sizes:
+        results = benchmark_data(config, backend, int(size), FLAGS.batch, FLAGS.repeats)
+        print(', '.join(f'{k}: {v:,.1f}' if isinstance(v, float) else f'{k}: {v}'
+                        for k, v in results.items()), flush=True)
+    return
   else:
     print(f'world benchmark: variant={config.variant} pool={FLAGS.pool} batch={FLAGS.batch} '
           f'image={config.render.height}x{config.render.width} device={jax.devices()[0]}')
