@@ -70,7 +70,7 @@ def model_config() -> ml_collections.ConfigDict:
   """The joint model; the encoder is AlexNet's five convolutions scaled to 64 x 64."""
   return ml_collections.ConfigDict(dict(
       encoder=dict(features=(32, 64, 96, 96, 64), conv1_kernel=5, conv1_stride=2,
-                   conv2_kernel=5),
+                   conv2_kernel=5, pools=(1, 2, 5)),
       feature_dim=256,              # Projection of conv5 to x_t (0: flattened conv5).
       inverse_hidden=512,
       forward_hidden=1024,
@@ -100,6 +100,26 @@ def train_config() -> ml_collections.ConfigDict:
   ))
 
 
+def eval_config() -> ml_collections.ConfigDict:
+  """Closed-loop evaluation (`python -m poke_jax.experiments.evaluate`)."""
+  return ml_collections.ConfigDict(dict(
+      suites=('near', 'far', 'pose', 'novel', 'distractors', 'obstacle'),
+      planners=('greedy', 'forward_search', 'blob', 'random', 'oracle'),
+      num_episodes=32,              # Tasks per suite (the same for every planner).
+      max_pokes=10,
+      pool=0,                       # Object pool of each suite's world.
+      seed=0,
+      success_distance=0.03,        # m: an episode succeeds if the object ends this close.
+      oracle_stop=0.01,             # m: the oracle and blob planners stop this close.
+      blob_stop=0.01,
+      forward_search=dict(num_samples=48, num_uniform=16, temperature=1.0),
+      filmstrips=2,                 # Episodes drawn per suite and planner.
+      # The short evaluation at the end of `python -m poke_jax.experiments.train`.
+      after_training=dict(suites=('near', 'far'), planners=('greedy', 'blob'),
+                          num_episodes=8),
+  ))
+
+
 def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
   config = ml_collections.ConfigDict()
   config.variant = variant
@@ -109,6 +129,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
   config.data = data_config()
   config.model = model_config()
   config.train = train_config()
+  config.eval = eval_config()
   config.demo = ml_collections.ConfigDict(dict(num_worlds=8, num_pokes=2))
   if variant == 'default':
     pass
@@ -136,10 +157,17 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.train.eval_batches = 1
     config.train.checkpoint_every = 2
     config.train.warmup_steps = 2
+    config.eval.num_episodes = 2
+    config.eval.max_pokes = 2
+    config.eval.forward_search.num_samples = 4
+    config.eval.forward_search.num_uniform = 4
+    config.eval.filmstrips = 1
+    config.eval.after_training.num_episodes = 2
   elif variant == 'paper':
     config.render.height = config.render.width = 227
     config.model.encoder = ml_collections.ConfigDict(dict(
-        features=(96, 256, 384, 384, 256), conv1_kernel=11, conv1_stride=4, conv2_kernel=5))
+        features=(96, 256, 384, 384, 256), conv1_kernel=11, conv1_stride=4, conv2_kernel=5,
+        pools=(1, 2, 5)))
     config.model.feature_dim = 0          # x_t is AlexNet's pool5 (6 x 6 x 256).
     config.model.inverse_hidden = 1024
     config.model.forward_hidden = 1024

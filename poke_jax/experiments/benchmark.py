@@ -8,6 +8,8 @@ pokes/s, and rendered images/s (`jit(vmap(render))`), on whatever device JAX pic
 data: dataset-synthesis pairs/s including both images and labels (`Collector.episodes`,
 no disk writes), for each physics backend at 64x64 and 227x227 (`--backends`, `--sizes`).
 train: training samples/s and model FLOPs utilization of `train_step`.
+eval: closed-loop episodes/s of the `greedy` planner (`--batch` episodes of up to
+`eval.max_pokes` pokes in one jit(vmap(episode)) call) on `near` tasks.
 Compile time is reported separately and excluded from the rates.
 """
 
@@ -24,7 +26,7 @@ from poke_jax.experiments import cli
 from poke_jax.sim import probes
 from poke_jax.sim import world as world_lib
 
-BENCHMARKS = ('world', 'data', 'train')
+BENCHMARKS = ('world', 'data', 'train', 'eval')
 
 cli.define_flags()
 flags.DEFINE_enum('only', 'world', BENCHMARKS, 'Which benchmark to run.')
@@ -95,6 +97,26 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
           'first batch s incl. compile': first, 'pairs_per_s': pairs / seconds}
 
 
+def benchmark_eval(config, batch: int, repeats: int, planner: str = 'greedy') -> dict:
+  """Times jit(vmap(episode)) of `planner` on `batch` near tasks (untrained model)."""
+  from poke_jax.evaluation import runner  # pylint: disable=g-import-not-at-top
+  from poke_jax.planning import episodes, planners  # pylint: disable=g-import-not-at-top
+  world, tasks = runner.suite_tasks(config, 'near', batch)
+  params = planners.dummy_params(config)
+  fn = episodes.batched_episodes(world, planner, config)
+  keys = jax.random.split(jax.random.key(0), batch)
+  out, first = _timed(fn, params, tasks, keys)
+  start = time.perf_counter()
+  for r in range(repeats):
+    out = fn(params, tasks, jax.random.split(jax.random.key(r + 1), batch))
+  jax.block_until_ready(out)
+  seconds = (time.perf_counter() - start) / repeats
+  return {'planner': planner, 'episodes': batch, 'max_pokes': config.eval.max_pokes,
+          'first_call_s incl. compile': first, 'seconds_per_batch': seconds,
+          'episodes_per_s': batch / seconds,
+          'pokes_per_s (max_pokes per episode)': batch * config.eval.max_pokes / seconds}
+
+
 # bf16 dense matrix rate per chip, as measured on the device machines (TFLOP/s).
 PEAK_TFLOPS = {'H100': 790.0, 'H200': 790.0}
 
@@ -147,6 +169,10 @@ def main(argv):
     print(f'train benchmark: variant={config.variant} batch={config.train.batch_size} '
           f'image={config.render.height}x{config.render.width} dtype={config.model.dtype}')
     results = benchmark_train(config, FLAGS.repeats, FLAGS.peak_tflops)
+  elif FLAGS.only == 'eval':
+    print(f'eval benchmark: variant={config.variant} batch={FLAGS.batch} '
+          f'device={jax.devices()[0]}')
+    results = benchmark_eval(config, FLAGS.batch, FLAGS.repeats)
   elif FLAGS.only == 'data':
     print(f'data benchmark: variant={config.variant} batch={FLAGS.batch} episodes x '
           f'{config.data.pokes_per_episode} pokes, device={jax.devices()[0]}')

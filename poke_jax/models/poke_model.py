@@ -30,6 +30,7 @@ class Encoder(nn.Module):
   conv1_kernel: int = 11
   conv1_stride: int = 4
   conv2_kernel: int = 5
+  pools: Sequence[int] = (1, 2, 5)  # Convolutions followed by 3x3/2 max-pooling, as AlexNet.
   feature_dim: int = 0          # 0: no projection; x_t is the flattened conv5 output.
   dtype: jnp.dtype = jnp.float32
 
@@ -43,7 +44,7 @@ class Encoder(nn.Module):
       padding = 'VALID' if i == 0 else 'SAME'
       x = nn.relu(nn.Conv(f, (k, k), (s, s), padding=padding, dtype=self.dtype,
                           name=f'conv{i + 1}')(x))
-      if i in (0, 1, 4) and min(x.shape[1:3]) >= 3:  # Tiny test images skip late pools.
+      if i + 1 in self.pools and min(x.shape[1:3]) >= 3:  # Tiny images skip late pools.
         x = nn.max_pool(x, (3, 3), (2, 2))
     x = x.reshape(x.shape[0], -1)
     if self.feature_dim:
@@ -116,7 +117,8 @@ class PokeModel(nn.Module):
     c = self.config.model
     dtype = jnp.dtype(c.dtype)
     self.encoder = Encoder(tuple(c.encoder.features), c.encoder.conv1_kernel,
-                           c.encoder.conv1_stride, c.encoder.conv2_kernel, c.feature_dim, dtype)
+                           c.encoder.conv1_stride, c.encoder.conv2_kernel,
+                           tuple(c.encoder.pools), c.feature_dim, dtype)
     d = self.config.data
     self.inverse = InverseModel(d.location_grid ** 2, d.angle_bins, d.length_bins + 1,
                                 c.inverse_hidden, dtype)
@@ -157,6 +159,28 @@ class PokeModel(nn.Module):
     probs = tuple(jax.nn.softmax(l.astype(jnp.float32), -1)
                   for l in (loc_logits, ang_logits, len_logits))
     return (loc, ang, length), probs
+
+  # Pieces for planners (`model.apply(variables, ..., method=PokeModel.encode)` etc.).
+
+  def encode(self, images):
+    """Features x [B, D] of images [B, H, W, 3]."""
+    return self.encoder(images)
+
+  def inverse_hidden(self, x_t, x_goal):
+    return self.inverse.hidden_state(x_t, x_goal)
+
+  def location_logits(self, h):
+    return self.inverse.location_logits(h)
+
+  def angle_logits(self, h, location):
+    return self.inverse.angle_logits(h, location)
+
+  def length_logits(self, h, location, angle):
+    return self.inverse.length_logits(h, location, angle)
+
+  def forward(self, x_t, u):
+    """Forward model on features: predicted x_t+1 for normalized pokes u."""
+    return self.forward_model(x_t, u)
 
   def predict_next(self, before, u):
     """Forward-model inference: predicted features of the image after poke u."""

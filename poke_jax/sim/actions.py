@@ -6,15 +6,18 @@ import jax.numpy as jnp
 from poke_jax.sim.world import PokeWorld, State
 
 
-def random_object_poke(world: PokeWorld, state: State, key: jax.Array) -> jax.Array:
-  """A random poke [x, y, theta, length] whose point p lies on a random present object.
+def random_object_poke(world: PokeWorld, state: State, key: jax.Array,
+                       slot: jax.Array | None = None) -> jax.Array:
+  """A random poke [x, y, theta, length] whose point p lies on object `slot` (default: a
+  random present object).
 
   p is the object's centre plus an offset within 60% of its footprint radius, theta is
   uniform in [0, 2 pi) and the length uniform in `sim.poke_length`.
   """
   k_obj, k_r, k_a, k_theta, k_len = jax.random.split(key, 5)
   logits = jnp.where(state.object_mask, 0.0, -jnp.inf)
-  slot = jax.random.categorical(k_obj, logits)
+  if slot is None:
+    slot = jax.random.categorical(k_obj, logits)
   pos, _ = world.object_pose(state)
   radius = 0.6 * jnp.asarray(world.object_radius)[slot] * jnp.sqrt(jax.random.uniform(k_r))
   angle = jax.random.uniform(k_a, maxval=2 * jnp.pi)

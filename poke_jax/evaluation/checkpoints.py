@@ -1,0 +1,50 @@
+"""Loading a trained model from a training workdir, with errors that say what is missing."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import jax
+import ml_collections
+import orbax.checkpoint as ocp
+
+
+def load_config(workdir: str | pathlib.Path) -> ml_collections.ConfigDict:
+  """The resolved config a training run wrote to WORKDIR/config.json."""
+  workdir = pathlib.Path(workdir)
+  if not workdir.is_dir():
+    raise FileNotFoundError(f'workdir {workdir} does not exist')
+  path = workdir / 'config.json'
+  if not path.is_file():
+    raise FileNotFoundError(f'workdir {workdir} has no config.json: it holds no training '
+                            f'run (train with python -m poke_jax.experiments.train)')
+  return ml_collections.ConfigDict(json.loads(path.read_text()))
+
+
+def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
+                step: int | None = None):
+  """Model parameters of the latest (or `step`) checkpoint in WORKDIR/checkpoints.
+
+  Raises FileNotFoundError if there is none and ValueError if it does not fit the model
+  of `config`, each naming the workdir.
+  """
+  from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
+  workdir = pathlib.Path(workdir)
+  directory = (workdir / 'checkpoints').absolute()
+  if not directory.is_dir():
+    raise FileNotFoundError(f'workdir {workdir} has no checkpoints/ directory')
+  with ocp.CheckpointManager(directory) as manager:
+    step = manager.latest_step() if step is None else step
+    if step is None or step not in manager.all_steps():
+      raise FileNotFoundError(f'workdir {workdir} has no checkpoint'
+                              + ('' if step is None else f' at step {step}'))
+    state = trainer.create_train_state(config, jax.random.PRNGKey(0))
+    abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, state)
+    try:
+      restored = manager.restore(step, args=ocp.args.StandardRestore(abstract))
+    except (ValueError, KeyError, TypeError) as e:
+      first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+      raise ValueError(f'checkpoint at step {step} in {workdir} does not fit the model of '
+                       f'its config.json: {first[:200]}') from e
+  return restored.params, int(step)

@@ -1,0 +1,39 @@
+"""Closed-loop evaluation of a trained model on the task suites.
+
+  python -m poke_jax.experiments.evaluate --workdir DIR \
+      [--config.eval.suites=near,far] [--config.eval.planners=greedy,blob] \
+      [--config.eval.num_episodes=64]
+
+Loads DIR/config.json and the latest checkpoint in DIR/checkpoints; the `eval` section
+comes from the command line's config (defaults of the variant, with overrides). Writes
+DIR/eval/metrics.json, bar charts (relative_location_error.png, pose_error.png) and
+filmstrips and videos of sample episodes under DIR/eval/episodes/.
+"""
+
+from absl import flags
+
+from poke_jax.evaluation import checkpoints
+from poke_jax.evaluation import figures
+from poke_jax.evaluation import metrics
+from poke_jax.evaluation import runner
+from poke_jax.experiments import cli
+
+cli.define_flags()
+FLAGS = flags.FLAGS
+
+
+def main(argv):
+  del argv
+  if not FLAGS.workdir:
+    raise cli.UserError('--workdir is required: the training run to evaluate')
+  config = runner.with_eval_section(checkpoints.load_config(FLAGS.workdir), FLAGS.config)
+  params, step = checkpoints.load_params(config, FLAGS.workdir)
+  out = cli.workdir(f'{FLAGS.workdir}/eval')
+  print(f'evaluating the checkpoint of step {step} in {FLAGS.workdir}')
+  results = runner.evaluate(config, params, out)
+  print(figures.table(results, metrics.METRICS))
+  print(f'wrote {out}/metrics.json, bar charts and episodes/')
+
+
+if __name__ == '__main__':
+  cli.run(main)

@@ -1,0 +1,180 @@
+"""Planners: from the current observation and the goal, the next poke (and whether to stop).
+
+Every jittable planner is a pure function `planner(params, obs, key) -> (action, stop)`,
+with `action` a poke [x, y, theta, length] and `params` the model's parameters (unused by
+`random` and `oracle`), so that one compiled episode serves any checkpoint:
+  greedy:         the paper's: the inverse model's decoded poke; stops on 'no poke'.
+  forward_search: candidate pokes sampled from the inverse model's distributions plus
+                  uniform ones, scored by the forward model (L1 between predicted features
+                  and the goal image's); stops on 'no poke' or when no candidate is
+                  predicted to get closer than standing still.
+  random:         a random poke on the object (a floor); never stops.
+  oracle:         a push computed from the ground-truth poses (a ceiling); stops within
+                  `eval.oracle_stop` of the goal.
+The blob baseline is host-side, in `poke_jax.planning.blob`.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import ml_collections
+from flax import struct
+
+from poke_jax.data import labels
+from poke_jax.models import losses
+from poke_jax.models import poke_model
+from poke_jax.planning import tasks as tasks_lib
+from poke_jax.sim import actions
+from poke_jax.sim import render as render_lib
+from poke_jax.sim import world as world_lib
+
+JITTED = ('greedy', 'forward_search', 'random', 'oracle')
+PLANNERS = JITTED + ('blob',)
+MODEL_PLANNERS = ('greedy', 'forward_search')
+
+Planner = Callable[..., tuple[jax.Array, jax.Array]]
+
+
+@struct.dataclass
+class Observation:
+  """What a planner may look at (the ground-truth fields are for `random` and `oracle`)."""
+  frame: render_lib.Frame   # Current image with depth and ids.
+  goal_rgb: jax.Array       # [H, W, 3] uint8.
+  state: world_lib.State
+  target: jax.Array         # [] slot of the object to move.
+  goal_pos: jax.Array       # [3] settled goal position of the target.
+
+
+def bins_to_action(world: world_lib.PokeWorld, bins: labels.Bins, frame: render_lib.Frame,
+                   location, angle, length) -> jax.Array:
+  """The poke [4] of decoded bins: p where the location bin's centre pixel ray meets the
+  scene (the table plane if it meets nothing), theta and length at their bins' centres."""
+  r = world.renderer
+  pixel = labels.location_centre(bins, location, r.height, r.width)
+  row = jnp.clip(jnp.round(pixel[0]), 0, r.height - 1).astype(jnp.int32)
+  col = jnp.clip(jnp.round(pixel[1]), 0, r.width - 1).astype(jnp.int32)
+  origins, dirs = r.pixel_rays(r.default_params())
+  o, d = origins[row * r.width + col], dirs[row * r.width + col]
+  dist = frame.distance[row, col]
+  t = jnp.where(jnp.isfinite(dist), dist, -o[2] / jnp.minimum(d[2], -1e-6))
+  p = o + t * d
+  theta = labels.angle_centre(bins, angle)
+  size = labels.length_centre(bins, jnp.minimum(length, bins.no_poke - 1))
+  return jnp.concatenate([p[:2], jnp.stack([theta, size])])
+
+
+FINGER_RADIUS = 0.012   # The finger capsule's radius in arena.xml.
+
+
+def push_toward(xy: jax.Array, goal_xy: jax.Array, radius: jax.Array, contact: jax.Array,
+                poke_length: tuple[float, float], gain: float = 0.8,
+                clearance: float = 0.02) -> jax.Array:
+  """A poke that pushes an object at `xy` straight towards `goal_xy`.
+
+  The finger comes down `clearance` behind the object's bounding `radius` and stops where
+  the object's centre, met at `contact` (footprint radius) plus the finger's radius, has
+  travelled `gain` of the way: short of the goal, because objects slide on after the
+  finger stops and a repeated push corrects an undershoot better than an overshoot. The
+  length is kept within `poke_length` (longer pushes stop early, shorter ones start
+  further back).
+  """
+  lo, hi = poke_length
+  delta = goal_xy - xy
+  dist = jnp.linalg.norm(delta)
+  u = delta / jnp.maximum(dist, 1e-9)
+  start = xy - (radius + clearance) * u
+  end = xy + (gain * dist - contact - FINGER_RADIUS) * u
+  wanted = jnp.dot(end - start, u)
+  length = jnp.clip(wanted, lo, hi)
+  p = jnp.where(wanted > hi, start + 0.5 * length * u, end - 0.5 * length * u)
+  return jnp.concatenate([p, jnp.stack([jnp.arctan2(u[1], u[0]), length])])
+
+
+def make_planner(name: str, world: world_lib.PokeWorld,
+                 config: ml_collections.ConfigDict) -> Planner:
+  """The jittable planner `name` (one of `JITTED`) for `world`."""
+  if name not in JITTED:
+    raise ValueError(f'unknown planner {name!r}: choose from {", ".join(PLANNERS)}')
+  model = poke_model.PokeModel(config)
+  bins = labels.Bins.from_config(config)
+  lo, hi = (float(v) for v in config.sim.poke_length)
+  radius = jnp.asarray(world.object_radius)
+  half_extents = jnp.asarray(tasks_lib.footprint_half_extents(world), jnp.float32)
+  apply = lambda params, method, *args: model.apply({'params': params}, *args, method=method)
+
+  def greedy(params, obs, key):
+    del key
+    (loc, ang, length), _ = apply(params, poke_model.PokeModel.decode,
+                                  obs.frame.rgb[None], obs.goal_rgb[None])
+    action = bins_to_action(world, bins, obs.frame, loc[0], ang[0], length[0])
+    return action, length[0] == bins.no_poke
+
+  def forward_search(params, obs, key):
+    fs = config.eval.forward_search
+    k_model, k_uniform = jax.random.split(key)
+    x = apply(params, poke_model.PokeModel.encode,
+              jnp.stack([obs.frame.rgb, obs.goal_rgb]))
+    x_t, x_goal = x[:1], x[1:]
+    h = apply(params, poke_model.PokeModel.inverse_hidden, x_t, x_goal)
+    n, temp = fs.num_samples, fs.temperature
+    k1, k2, k3 = jax.random.split(k_model, 3)
+    h_n = jnp.repeat(h, n, 0)
+    loc_logits = apply(params, poke_model.PokeModel.location_logits, h)
+    loc = jax.random.categorical(k1, loc_logits[0] / temp, shape=(n,))
+    ang = jax.random.categorical(k2, apply(params, poke_model.PokeModel.angle_logits,
+                                           h_n, loc) / temp)
+    len_logits = apply(params, poke_model.PokeModel.length_logits, h_n, loc, ang)
+    executable = jnp.arange(bins.no_poke + 1) < bins.no_poke
+    length = jax.random.categorical(k3, jnp.where(executable, len_logits / temp, -jnp.inf))
+    u1, u2, u3 = jax.random.split(k_uniform, 3)
+    m = fs.num_uniform
+    loc = jnp.concatenate([loc, jax.random.randint(u1, (m,), 0, bins.location_grid ** 2)])
+    ang = jnp.concatenate([ang, jax.random.randint(u2, (m,), 0, bins.angle_bins)])
+    length = jnp.concatenate([length, jax.random.randint(u3, (m,), 0, bins.length_bins)])
+    candidates = jax.vmap(lambda l, a, s: bins_to_action(world, bins, obs.frame, l, a, s))(
+        loc, ang, length)
+    u = losses.normalize_poke(candidates, config)
+    predicted = apply(params, poke_model.PokeModel.forward, jnp.repeat(x_t, n + m, 0), u)
+    cost = jnp.mean(jnp.abs(predicted - x_goal), -1)
+    best = jnp.argmin(cost)
+    # The inverse model's own verdict, decoded greedily, decides 'no poke' as in greedy.
+    top_loc = jnp.argmax(loc_logits, -1)
+    top_ang = jnp.argmax(apply(params, poke_model.PokeModel.angle_logits, h, top_loc), -1)
+    top_len = jnp.argmax(apply(params, poke_model.PokeModel.length_logits, h, top_loc,
+                               top_ang), -1)
+    still = jnp.mean(jnp.abs(x_t - x_goal))
+    stop = (top_len[0] == bins.no_poke) | (cost[best] >= still)
+    return candidates[best], stop
+
+  def random(params, obs, key):
+    del params
+    return actions.random_object_poke(world, obs.state, key, obs.target), jnp.bool_(False)
+
+  def oracle(params, obs, key):
+    del params, key
+    pos, quat = world.object_pose(obs.state)
+    xy, goal = pos[obs.target, :2], obs.goal_pos[:2]
+    # Where a push along u meets the footprint: its support distance along -u.
+    u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
+    yaw = world_lib.yaw_from_quat(quat[obs.target])
+    axes = jnp.array([[jnp.cos(yaw), jnp.sin(yaw)], [-jnp.sin(yaw), jnp.cos(yaw)]])
+    contact = jnp.sum(jnp.abs(axes @ u) * half_extents[obs.target])
+    action = push_toward(xy, goal, radius[obs.target], contact, (lo, hi))
+    return action, jnp.linalg.norm(goal - xy) < config.eval.oracle_stop
+
+  return dict(greedy=greedy, forward_search=forward_search, random=random,
+              oracle=oracle)[name]
+
+
+def uses_model(name: str) -> bool:
+  return name in MODEL_PLANNERS
+
+
+def dummy_params(config) -> dict:
+  """Parameters of an untrained model (for planners that ignore them, and for tests)."""
+  from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
+  return trainer.create_train_state(config, jax.random.PRNGKey(0)).params
+

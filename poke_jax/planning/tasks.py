@@ -1,0 +1,165 @@
+"""Goal-reaching tasks: an initial scene and a goal image of it with one object displaced.
+
+A suite is a fixed-seed batch of `Task`s, so that every planner sees the same tasks:
+  near:        the goal within one poke's reach (3 to 8 cm, turned up to 30 deg);
+  far:         at least 3x the longest training poke away;
+  pose:        rotation-dominant (45 to 90 deg, under 2 cm), objects with a long axis;
+  novel:       `near` goals for the held-out objects (`sim.objects='novel'`);
+  distractors: `near` goals with two more objects that stay where they are;
+  obstacle:    another object standing half-way between the object and its goal.
+Initial and goal states are simulated (objects dropped and settled), and the goal pose
+used for scoring is the settled one.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import ml_collections
+import mujoco
+import numpy as np
+from flax import struct
+
+from poke_jax.sim import world as world_lib
+
+SUITES = ('near', 'far', 'pose', 'novel', 'distractors', 'obstacle')
+
+
+@struct.dataclass
+class Task:
+  """Layouts of the initial and goal scenes (batched: a leading episode axis)."""
+  mask: jax.Array       # [N] bool: object slots standing in both scenes.
+  xy: jax.Array         # [N, 2] initial positions.
+  yaw: jax.Array        # [N] initial headings.
+  goal_xy: jax.Array    # [N, 2] goal layout: `xy` with the target's entry changed.
+  goal_yaw: jax.Array   # [N]
+  target: jax.Array     # [] int32 slot of the object to move.
+
+
+def suite_sim_config(sim: ml_collections.ConfigDict, suite: str) -> ml_collections.ConfigDict:
+  """The world config a suite runs in: held-out objects for `novel`."""
+  if suite not in SUITES:
+    raise ValueError(f'unknown task suite {suite!r}: choose from {", ".join(SUITES)}')
+  if suite != 'novel':
+    return sim
+  sim = sim.copy_and_resolve_references()
+  with sim.unlocked():
+    sim.objects = 'novel'
+    sim.num_objects = min(sim.num_objects, 2)
+    sim.min_objects = 1
+  return sim
+
+
+def elongation(world: world_lib.PokeWorld) -> np.ndarray:
+  """Per slot, the ratio of the larger to the smaller in-plane inertia moment of its
+  geoms about the body origin: 1 for round and square footprints, > 1 with a long axis."""
+  m = world.mj_model
+  out = np.ones(world.num_slots)
+  for i, b in enumerate(world.body_ids):
+    cov = np.zeros((2, 2))
+    for g in np.nonzero(m.geom_bodyid == b)[0]:
+      d = mujoco_geom_extent(m, g)
+      cov += np.diag(d ** 2) + np.outer(m.geom_pos[g, :2], m.geom_pos[g, :2])
+    w = np.linalg.eigvalsh(cov)
+    out[i] = w[-1] / max(w[0], 1e-9)
+  return out
+
+
+def footprint_half_extents(world: world_lib.PokeWorld) -> np.ndarray:
+  """Per slot [N, 2], the footprint's half-widths along the body's x and y axes."""
+  m = world.mj_model
+  out = np.zeros((world.num_slots, 2))
+  for i, b in enumerate(world.body_ids):
+    for g in np.nonzero(m.geom_bodyid == b)[0]:
+      out[i] = np.maximum(out[i], np.abs(m.geom_pos[g, :2]) + mujoco_geom_extent(m, g))
+  return out
+
+
+def mujoco_geom_extent(m, g) -> np.ndarray:
+  """Half-extents in x and y of a geom's bounding box, turned into its body frame."""
+  rot = np.zeros(9)
+  mujoco.mju_quat2Mat(rot, m.geom_quat[g])
+  return (np.abs(rot.reshape(3, 3)) @ m.geom_aabb[g, 3:])[:2]
+
+
+def _clear(xy, radius, mask, slot, point, margin) -> bool:
+  others = mask.copy()
+  others[slot] = False
+  gap = np.linalg.norm(xy[others] - point, axis=-1) - radius[others] - radius[slot]
+  return bool(np.all(gap > margin))
+
+
+def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
+               max_poke: float) -> Task:
+  """`num` tasks of `suite` in `world` (whose objects must suit the suite), seeded."""
+  if suite not in SUITES:
+    raise ValueError(f'unknown task suite {suite!r}: choose from {", ".join(SUITES)}')
+  if num <= 0:
+    raise ValueError(f'number of tasks {num} must be positive')
+  cfg = world.config
+  rng = np.random.default_rng([seed, SUITES.index(suite)])
+  radius = np.asarray(world.object_radius, np.float64)
+  long_axis = elongation(world) > 1.5
+  margin = cfg.spawn_margin
+  sample = jax.jit(jax.vmap(world.sample_scene))
+  tasks = []
+  batch = 0
+  while len(tasks) < num:
+    keys = jax.random.split(jax.random.key(seed * 1000 + SUITES.index(suite) * 97 + batch), 256)
+    batch += 1
+    if batch > 40:
+      raise ValueError(f'could not lay out {num} {suite!r} tasks in this arena')
+    masks, xys, yaws = (np.asarray(a, np.float64) for a in sample(keys))
+    for mask, xy, yaw in zip(masks.astype(bool), xys, yaws):
+      if len(tasks) == num:
+        break
+      present = np.nonzero(mask)[0]
+      if suite == 'pose':
+        present = present[long_axis[present]]
+      if suite == 'distractors' and mask.sum() < min(3, world.num_slots, cfg.num_objects):
+        continue
+      if not len(present):
+        continue
+      slot = int(rng.choice(present))
+      mask = mask.copy()
+      if suite == 'obstacle':  # Only the object and one obstacle stand.
+        others = [s for s in np.nonzero(mask)[0] if s != slot]
+        if not others:
+          continue
+        obstacle = int(rng.choice(others))
+        mask[:] = False
+        mask[[slot, obstacle]] = True
+      limit = cfg.arena_half - radius[slot] - margin
+      turn = rng.uniform(-np.pi / 6, np.pi / 6)
+      if suite == 'far':
+        goal = rng.uniform(-limit, limit, 2)
+        if np.linalg.norm(goal - xy[slot]) < 3 * max_poke:
+          continue
+      elif suite == 'pose':
+        goal = xy[slot] + rng.uniform(-0.02, 0.02, 2) / np.sqrt(2)
+        turn = rng.choice([-1, 1]) * rng.uniform(np.pi / 4, np.pi / 2)
+      elif suite == 'obstacle':
+        goal = rng.uniform(-limit, limit, 2)
+        dist = np.linalg.norm(goal - xy[slot])
+        need = 2 * (radius[slot] + radius[obstacle]) + 3 * margin
+        if not max(need, 0.15) <= dist <= 0.4:
+          continue
+        xy = xy.copy()
+        xy[obstacle] = (goal + xy[slot]) / 2
+        if not _clear(xy, radius, mask, slot, xy[slot], margin):
+          continue
+      else:
+        angle = rng.uniform(0, 2 * np.pi)
+        goal = xy[slot] + rng.uniform(0.03, 0.08) * np.array([np.cos(angle), np.sin(angle)])
+      if np.any(np.abs(goal) > limit) or not _clear(xy, radius, mask, slot, goal, margin):
+        continue
+      goal_xy = xy.copy()
+      goal_xy[slot] = goal
+      goal_yaw = yaw.copy()
+      goal_yaw[slot] = yaw[slot] + turn
+      tasks.append(Task(mask=mask, xy=xy, yaw=yaw, goal_xy=goal_xy, goal_yaw=goal_yaw,
+                        target=np.int32(slot)))
+  stacked = jax.tree_util.tree_map(lambda *x: np.stack(x), *tasks)
+  return jax.tree_util.tree_map(
+      lambda x: jnp.asarray(x, jnp.float32) if x.dtype == np.float64 else jnp.asarray(x),
+      stacked)

@@ -1,0 +1,130 @@
+"""Closed-loop evaluation: tasks, planners in jit(vmap(episode)), metrics and outputs."""
+
+import json
+import pathlib
+
+import jax
+import numpy as np
+import orbax.checkpoint as ocp
+import pytest
+
+from poke_jax.configs import default
+from poke_jax.evaluation import checkpoints
+from poke_jax.evaluation import metrics
+from poke_jax.evaluation import runner
+from poke_jax.planning import episodes
+from poke_jax.planning import planners
+from poke_jax.planning import tasks as tasks_lib
+from poke_jax.training import trainer
+
+PLANNERS = ('oracle', 'greedy', 'random', 'blob')
+
+
+@pytest.fixture(scope='session')
+def eval_config():
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.eval.max_pokes = 8   # Enough for the oracle to reach far goals with tiny pokes.
+  return config
+
+
+@pytest.fixture(scope='session')
+def evaluation(eval_config, tmp_path_factory):
+  """(results, out_dir) of every planner but forward_search on near and far, untrained."""
+  out = tmp_path_factory.mktemp('eval')
+  params = planners.dummy_params(eval_config)
+  results = runner.evaluate(eval_config, params, out, ('near', 'far'), PLANNERS, 2,
+                            verbose=False)
+  return results, out
+
+
+def test_suites_are_seeded_and_shaped(eval_config):
+  world = runner.suite_world(eval_config, 'near')
+  a = tasks_lib.make_suite(world, 'near', 3, seed=1, max_poke=0.12)
+  b = tasks_lib.make_suite(world, 'near', 3, seed=1, max_poke=0.12)
+  for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
+    np.testing.assert_array_equal(x, y)
+  t = np.asarray(a.target)
+  shift = np.linalg.norm(np.asarray(a.goal_xy)[np.arange(3), t] - np.asarray(a.xy)[np.arange(3), t],
+                         axis=-1)
+  assert np.all((shift >= 0.03) & (shift <= 0.08))
+  far = tasks_lib.make_suite(world, 'far', 2, seed=1, max_poke=0.12)
+  t = np.asarray(far.target)
+  shift = np.linalg.norm(np.asarray(far.goal_xy)[np.arange(2), t] -
+                         np.asarray(far.xy)[np.arange(2), t], axis=-1)
+  assert np.all(shift >= 0.36)
+  with pytest.raises(ValueError, match='unknown task suite'):
+    tasks_lib.make_suite(world, 'nearby', 2, seed=0, max_poke=0.12)
+
+
+def test_oracle_solves_near_and_far(evaluation):
+  results, _ = evaluation
+  for suite in ('near', 'far'):
+    assert results[suite]['oracle']['relative_location_error']['mean'] < 0.2, results[suite]
+
+
+def test_random_pokes_do_not_reach_goals(evaluation):
+  results, _ = evaluation
+  assert results['near']['random']['relative_location_error']['mean'] > 0.5
+
+
+def test_metrics_and_pictures_are_written(evaluation):
+  results, out = evaluation
+  stored = json.loads((out / 'metrics.json').read_text())
+  assert set(stored) == {'near', 'far'}
+  for suite in stored.values():
+    assert set(suite) == set(PLANNERS)
+    for r in suite.values():
+      assert r['num_episodes'] == 2
+      for m in metrics.METRICS:
+        assert set(r[m]) == {'mean', 'ci95'} and np.isfinite(r[m]['mean'])
+  for name in ('relative_location_error.png', 'pose_error.png', 'episodes/near_greedy_0.png',
+               'episodes/far_blob_0.mp4'):
+    assert (out / name).stat().st_size > 1000, name
+
+
+def test_episode_compiles_once_per_batch_size(evaluation, eval_config):
+  del evaluation  # Ran near, then far: new task values, one batch shape.
+  world = runner.suite_world(eval_config, 'near')
+  for planner in ('oracle', 'greedy', 'random'):
+    assert episodes.batched_episodes(world, planner, eval_config)._cache_size() == 1
+
+
+def test_forward_search_runs_and_stops_or_pokes(eval_config):
+  params = planners.dummy_params(eval_config)
+  results = runner.evaluate(eval_config, params, None, ('near',), ('forward_search',), 2,
+                            verbose=False)
+  r = results['near']['forward_search']
+  assert 0 <= r['num_pokes']['mean'] <= eval_config.eval.max_pokes
+
+
+def test_metrics_fold_axes():
+  traj = dict(goal_pos=np.zeros((2, 3)), start_pos=np.array([[0.1, 0, 0], [0.2, 0, 0]]),
+              final_pos=np.array([[0.01, 0, 0], [0.2, 0, 0]]), num_pokes=np.array([3, 10]),
+              goal_quat=np.tile([1.0, 0, 0, 0], (2, 1)),
+              final_quat=np.array([[0.0, 0, 0, 1.0], [np.cos(0.4), 0, 0, np.sin(0.4)]]))
+  m = metrics.episode_metrics(traj, np.array([True, False]), 0.03)
+  np.testing.assert_allclose(m['relative_location_error'], [0.1, 1.0])
+  np.testing.assert_allclose(m['pose_error_deg'], [0.0, 90 - np.degrees(0.8)], atol=1e-4)
+  np.testing.assert_allclose(m['success_rate'], [1.0, 0.0])
+
+
+def test_missing_or_incompatible_checkpoints_name_the_workdir(tmp_path, eval_config):
+  with pytest.raises(FileNotFoundError, match='no config.json'):
+    checkpoints.load_config(tmp_path)
+  (tmp_path / 'config.json').write_text(eval_config.to_json())
+  config = checkpoints.load_config(tmp_path)
+  with pytest.raises(FileNotFoundError, match=f'{tmp_path} has no checkpoints'):
+    checkpoints.load_params(config, tmp_path)
+  state = trainer.create_train_state(eval_config, jax.random.PRNGKey(0))
+  with ocp.CheckpointManager((tmp_path / 'checkpoints').absolute()) as manager:
+    manager.save(3, args=ocp.args.StandardSave(state))
+  params, step = checkpoints.load_params(config, tmp_path)
+  assert step == 3
+  other = default.get_config('tiny')
+  with other.unlocked():
+    other.model.feature_dim = 48
+  with pytest.raises(ValueError, match=f'step 3 in {tmp_path} does not fit'):
+    checkpoints.load_params(other, tmp_path)
+  with pytest.raises(FileNotFoundError, match=str(pathlib.Path('nowhere'))):
+    checkpoints.load_config(tmp_path / 'nowhere')
