@@ -48,3 +48,10 @@ def tiny_dataset(tmp_path_factory):
   data_dir = tmp_path_factory.mktemp('data')
   summary = dataset.generate(config, data_dir)
   return config, data_dir, summary
+
+
+def pytest_collection_modifyitems(items):
+  """The notebook and entry-point runs go last: they reuse what the other tests compiled
+  through the persistent cache."""
+  last = ('test_notebook.py', 'test_entry_points.py')
+  items.sort(key=lambda item: item.fspath.basename in last)

@@ -22,10 +22,7 @@ PLANNERS = ('oracle', 'greedy', 'random', 'blob')
 
 @pytest.fixture(scope='session')
 def eval_config():
-  config = default.get_config('tiny')
-  with config.unlocked():
-    config.eval.max_pokes = 8   # Enough for the oracle to reach far goals with tiny pokes.
-  return config
+  return default.get_config('tiny')
 
 
 @pytest.fixture(scope='session')

@@ -50,6 +50,12 @@ def suite_tasks(config, suite: str, num: int) -> tuple[world_lib.PokeWorld, task
   return world, tasks_lib.make_suite(world, suite, num, config.eval.seed, max_poke)
 
 
+def names(values) -> tuple[str, ...]:
+  """Names from a tuple or comma-separated strings (as `--config.eval.planners=a,b` gives)."""
+  values = (values,) if isinstance(values, str) else values
+  return tuple(n.strip() for v in values for n in str(v).split(',') if n.strip())
+
+
 def validate(config, suites: Sequence[str], planners: Sequence[str]) -> None:
   for s in suites:
     tasks_lib.suite_sim_config(config.sim, s)   # Raises on unknown suites.
@@ -68,8 +74,8 @@ def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.P
   Returns {suite: {planner: {metric: {mean, ci95}, num_episodes}}}.
   """
   ev = config.eval
-  suites = tuple(ev.suites if suites is None else suites)
-  planners = tuple(ev.planners if planners is None else planners)
+  suites = names(ev.suites if suites is None else suites)
+  planners = names(ev.planners if planners is None else planners)
   num = ev.num_episodes if num_episodes is None else num_episodes
   validate(config, suites, planners)
   if out_dir is not None:
