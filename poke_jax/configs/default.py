@@ -69,9 +69,11 @@ def data_config() -> ml_collections.ConfigDict:
 def model_config() -> ml_collections.ConfigDict:
   """The joint model; the encoder is AlexNet's five convolutions scaled to 64 x 64."""
   return ml_collections.ConfigDict(dict(
+      # No pool after conv5 at 64 x 64: x_t keeps conv5's 6 x 6 map, whose positions the
+      # inverse model compares across the two images (a 2 x 2 pool5 lost the angle).
       encoder=dict(features=(32, 64, 96, 96, 64), conv1_kernel=5, conv1_stride=2,
-                   conv2_kernel=5, pools=(1, 2, 5)),
-      feature_dim=256,              # Projection of conv5 to x_t (0: flattened conv5).
+                   conv2_kernel=5, pools=(1, 2)),
+      feature_dim=0,                # Projection of conv5 to x_t (0: flattened conv5).
       inverse_hidden=512,
       forward_hidden=1024,
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
