@@ -91,10 +91,12 @@ def test_four_devices_give_the_same_loss_as_one(tiny_dataset, tmp_path):
     result = subprocess.run(
         [sys.executable, '-m', 'poke_jax.experiments.train',
          f'--config={ROOT}/poke_jax/configs/default.py:tiny', f'--workdir={work}',
-         f'--config.train.data_dir={data_dir}', '--config.data.backend=mujoco'],
+         f'--config.train.data_dir={data_dir}', '--config.data.backend=mujoco',
+         '--config.eval.after_training.num_episodes=0'],
         capture_output=True, text=True, cwd=ROOT, env=env, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
-    assert json.loads(result.stdout[result.stdout.index('{'):])['devices'] == devices
+    summary, _ = json.JSONDecoder().raw_decode(result.stdout[result.stdout.index('{'):])
+    assert summary['devices'] == devices
     rows = [json.loads(l) for l in (work / 'metrics.jsonl').read_text().splitlines()]
     losses[devices] = [r['loss'] for r in rows if 'split' not in r]
   np.testing.assert_allclose(losses[1], losses[4], rtol=1e-4)

@@ -116,7 +116,7 @@ def eval_config() -> ml_collections.ConfigDict:
       blob_stop=0.01,
       forward_search=dict(num_samples=48, num_uniform=16, temperature=1.0),
       filmstrips=2,                 # Episodes drawn per suite and planner.
-      # The short evaluation at the end of `python -m poke_jax.experiments.train`.
+      # The short evaluation ending `python -m poke_jax.experiments.train` (0 episodes: none).
       after_training=dict(suites=('near', 'far'), planners=('greedy', 'blob'),
                           num_episodes=8),
   ))

@@ -29,8 +29,8 @@ def main(argv):
   config = FLAGS.config
   summary = trainer.train_and_evaluate(config, workdir)
   print(json.dumps(summary, indent=2))
-  if 'validation' in summary:  # Training finished.
-    short = config.eval.after_training
+  short = config.eval.after_training
+  if 'validation' in summary and short.num_episodes > 0:  # Training finished.
     params, _ = checkpoints.load_params(config, workdir)
     print(f'closed-loop evaluation: {short.num_episodes} episodes per suite')
     results = runner.evaluate(config, params, workdir / 'eval' / 'after_training',
