@@ -6,8 +6,10 @@ with `action` a poke [x, y, theta, length] and `params` the model's parameters (
   greedy:         the paper's: the inverse model's decoded poke; stops on 'no poke'.
   forward_search: candidate pokes sampled from the inverse model's distributions plus
                   uniform ones, scored by the forward model (L1 between predicted features
-                  and the goal image's); stops on 'no poke' or when no candidate is
-                  predicted to get closer than standing still.
+                  and the goal image's); stops when the inverse model, decoded
+                  greedily, says 'no poke'. (Stopping when no candidate is predicted
+                  closer than standing still stopped after 0.4 pokes on `near`: the
+                  forward model's error exceeds a near goal's feature distance.)
   random:         a random poke on the object (a floor); never stops.
   oracle:         a push computed from the ground-truth poses (a ceiling); stops within
                   `eval.oracle_stop` of the goal.
@@ -145,9 +147,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     top_ang = jnp.argmax(apply(params, poke_model.PokeModel.angle_logits, h, top_loc), -1)
     top_len = jnp.argmax(apply(params, poke_model.PokeModel.length_logits, h, top_loc,
                                top_ang), -1)
-    still = jnp.mean(jnp.abs(x_t - x_goal))
-    stop = (top_len[0] == bins.no_poke) | (cost[best] >= still)
-    return candidates[best], stop
+    return candidates[best], top_len[0] == bins.no_poke
 
   def random(params, obs, key):
     del params
