@@ -81,10 +81,10 @@ def test_metrics_and_pictures_are_written(evaluation):
 
 
 def test_episode_compiles_once_per_batch_size(evaluation, eval_config):
-  del evaluation  # Ran near, then far: new task values, one batch shape.
+  del evaluation  # Ran oracle, greedy and random on near, then far: one batch shape.
   world = runner.suite_world(eval_config, 'near')
-  for planner in ('oracle', 'greedy', 'random'):
-    assert episodes.batched_episodes(world, planner, eval_config)._cache_size() == 1
+  assert runner.suite_world(eval_config, 'far') is world
+  assert episodes.batched_episodes(world, eval_config)._cache_size() == 1
 
 
 def test_forward_search_runs_and_stops_or_pokes(eval_config):

@@ -103,12 +103,13 @@ def benchmark_eval(config, batch: int, repeats: int, planner: str = 'greedy') ->
   from poke_jax.planning import episodes, planners  # pylint: disable=g-import-not-at-top
   world, tasks = runner.suite_tasks(config, 'near', batch)
   params = planners.dummy_params(config)
-  fn = episodes.batched_episodes(world, planner, config)
+  fn = episodes.batched_episodes(world, config)
+  which = episodes.planner_index(planner)
   keys = jax.random.split(jax.random.key(0), batch)
-  out, first = _timed(fn, params, tasks, keys)
+  out, first = _timed(fn, params, tasks, keys, which)
   start = time.perf_counter()
   for r in range(repeats):
-    out = fn(params, tasks, jax.random.split(jax.random.key(r + 1), batch))
+    out = fn(params, tasks, jax.random.split(jax.random.key(r + 1), batch), which)
   jax.block_until_ready(out)
   seconds = (time.perf_counter() - start) / repeats
   return {'planner': planner, 'episodes': batch, 'max_pokes': config.eval.max_pokes,

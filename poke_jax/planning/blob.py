@@ -6,8 +6,9 @@ the rendered segmentation, as the paper's blob model is given the object); each 
 images, the two image positions are lifted to the table plane at the object's height, and
 the poke starts behind the object and runs along the difference vector, its length set
 by the distance plus the object's size (capped by the poke-length range). It stops within
-`eval.blob_stop` metres or after `eval.max_pokes`. Host-side: a Python loop over pokes,
-each poke and render batched over episodes with jit(vmap).
+`eval.blob_stop` metres or after `eval.max_pokes`. Host-side: a Python loop over pokes;
+the physics runs batched over episodes in two jit(vmap) programs compiled once per world
+(scene setup, and poke -> render), and the pixel -> table lifting and the push in a third.
 """
 
 from __future__ import annotations
@@ -17,11 +18,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from poke_jax.data import collect
 from poke_jax.planning import episodes
 from poke_jax.planning import planners
 from poke_jax.planning import tasks as tasks_lib
-from poke_jax.sim import probes
 from poke_jax.sim import world as world_lib
 
 
@@ -42,63 +41,76 @@ def locate(rgb: np.ndarray, template: np.ndarray) -> np.ndarray:
   return np.array([r + (template.shape[0] - 1) / 2, c + (template.shape[1] - 1) / 2])
 
 
-class _Lift:
-  """Pixel (row, col) -> table-plane point at height z, through the camera's pinhole."""
+_COMPILED: dict = {}
 
-  def __init__(self, world: world_lib.PokeWorld):
-    r = world.renderer
-    origins, dirs = (np.asarray(a) for a in r.pixel_rays(r.default_params()))
-    self.origin, self.dirs, self.width, self.height = origins[0], dirs, r.width, r.height
 
-  def __call__(self, pixel: np.ndarray, z: float) -> np.ndarray:
-    row = int(np.clip(round(pixel[0]), 0, self.height - 1))
-    col = int(np.clip(round(pixel[1]), 0, self.width - 1))
-    d = self.dirs[row * self.width + col]
-    t = (z - self.origin[2]) / min(d[2], -1e-6)
-    return (self.origin + t * d)[:2]
+def _programs(world: world_lib.PokeWorld, poke_length: tuple[float, float]) -> dict:
+  """The blob planner's jitted, vmapped programs for `world`, built once per process."""
+  key = (id(world), poke_length)
+  if key in _COMPILED:
+    return _COMPILED[key][1]
+  r = world.renderer
+
+  def begin(task):
+    start, goal_rgb, goal_pos, goal_quat = episodes.start_and_goal(world, task)
+    pos, quat = world.object_pose(start)
+    return start, dict(frame=world.render(start), goal_rgb=goal_rgb, goal_pos=goal_pos,
+                       goal_quat=goal_quat, pos=pos[task.target], quat=quat[task.target])
+
+  def advance(state, action, done, target):
+    poked = world.poke(state, action)
+    state = jax.tree_util.tree_map(lambda old, new: jnp.where(done, old, new), state, poked)
+    pos, quat = world.object_pose(state)
+    return state, dict(frame=world.render(state), pos=pos[target], quat=quat[target])
+
+  def lift(pixel, z):
+    return r.unproject(pixel, plane_z=z)[:2]
+
+  def push(pixel, goal_pixel, z, size):
+    xy, goal = lift(pixel, z), lift(goal_pixel, z)
+    # The template's size stands for both the bounding and the footprint radius.
+    return planners.push_toward(xy, goal, size, size, poke_length), jnp.linalg.norm(goal - xy)
+
+  def object_size(pixel, corner, z):
+    """Half the template's diagonal on the table at the object's spot, in metres."""
+    return jnp.linalg.norm(lift(corner, z) - lift(pixel, z)) / jnp.sqrt(2.0)
+
+  fns = dict(begin=jax.jit(jax.vmap(begin)), advance=jax.jit(jax.vmap(advance)),
+             push=jax.jit(jax.vmap(push)), object_size=jax.jit(jax.vmap(object_size)))
+  _COMPILED[key] = (world, fns)
+  return fns
 
 
 def run(world: world_lib.PokeWorld, config, tasks: tasks_lib.Task) -> dict:
   """Blob-planner trajectories for a batch of tasks, in the format of `episodes.run`."""
   ev = config.eval
-  fns = probes.batched(world)
-  start, goal_rgb, goal_pos, goal_quat = jax.jit(jax.vmap(
-      lambda t: episodes.start_and_goal(world, t)))(tasks)
+  fns = _programs(world, tuple(float(v) for v in config.sim.poke_length))
+  state, first = fns['begin'](tasks)
+  first = jax.device_get(first)     # The states stay on the device.
   target = np.asarray(tasks.target)
   b = len(target)
-  frame = jax.device_get(fns['render'](start))
-  goal_rgb = np.asarray(goal_rgb)
+  frame = first['frame']
   templates = [_template(frame.rgb[i], frame.object_id[i], target[i]) for i in range(b)]
-  lift = _Lift(world)
-  pos, _ = (np.asarray(x) for x in fns['pose'](start))
-  height = pos[np.arange(b), target, 2]     # Footprint centre height of each target.
-  # Object size from its template: half the template's diagonal, in metres at its spot.
-  size = []
-  for i in range(b):
-    c = locate(frame.rgb[i], templates[i])
-    h, w = templates[i].shape[:2]
-    corner = lift(c + np.array([h / 2, w / 2]), height[i])
-    size.append(np.linalg.norm(corner - lift(c, height[i])) / np.sqrt(2))
-  goal_xy = np.stack([lift(locate(goal_rgb[i], templates[i]), height[i]) for i in range(b)])
-  lo, hi = (float(v) for v in config.sim.poke_length)
-  # The template's size stands for both the bounding and the footprint radius.
-  push = jax.jit(jax.vmap(lambda xy, g, r: planners.push_toward(xy, g, r, r, (lo, hi))))
-  state, done = start, np.zeros(b, bool)
+  height = first['pos'][:, 2]     # Footprint centre height of each target.
+  find = lambda images: np.stack([locate(images[i], templates[i]) for i in range(b)])
+  pixel = find(frame.rgb)
+  extent = np.array([t.shape[:2] for t in templates], np.float32) / 2
+  size = np.asarray(fns['object_size'](pixel, pixel + extent, height))
+  goal_pixel = find(first['goal_rgb'])
+  done = np.zeros(b, bool)
   images, actions, executed = [], [], []
-  pos0, quat0 = (np.asarray(x)[np.arange(b), target] for x in fns['pose'](start))
+  pos, quat = first['pos'], first['quat']
   for _ in range(ev.max_pokes):
     images.append(frame.rgb)
-    xy = np.stack([lift(locate(frame.rgb[i], templates[i]), height[i]) for i in range(b)])
-    done = done | (np.linalg.norm(goal_xy - xy, axis=-1) < ev.blob_stop)
-    action = np.asarray(push(jnp.asarray(xy), jnp.asarray(goal_xy), jnp.asarray(size)))
-    state = collect.keep_where(jnp.asarray(done), state, fns['poke'](state, jnp.asarray(action)))
+    action, distance = jax.device_get(fns['push'](find(frame.rgb), goal_pixel, height, size))
+    done = done | (distance < ev.blob_stop)
+    state, step = fns['advance'](state, action, done, target)
+    frame, pos, quat = jax.device_get((step['frame'], step['pos'], step['quat']))
     actions.append(action)
     executed.append(~done)
-    frame = jax.device_get(fns['render'](state))
   images.append(frame.rgb)
-  pos, quat = (np.asarray(x)[np.arange(b), target] for x in fns['pose'](state))
   executed = np.stack(executed, 1)
   return dict(images=np.stack(images, 1), actions=np.stack(actions, 1), executed=executed,
-              num_pokes=executed.sum(1), start_pos=pos0, start_quat=quat0, final_pos=pos,
-              final_quat=quat, goal_pos=np.asarray(goal_pos), goal_quat=np.asarray(goal_quat),
-              goal_rgb=goal_rgb)
+              num_pokes=executed.sum(1), start_pos=first['pos'], start_quat=first['quat'],
+              final_pos=pos, final_quat=quat, goal_pos=first['goal_pos'],
+              goal_quat=first['goal_quat'], goal_rgb=first['goal_rgb'])

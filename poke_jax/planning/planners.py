@@ -56,13 +56,7 @@ def bins_to_action(world: world_lib.PokeWorld, bins: labels.Bins, frame: render_
   scene (the table plane if it meets nothing), theta and length at their bins' centres."""
   r = world.renderer
   pixel = labels.location_centre(bins, location, r.height, r.width)
-  row = jnp.clip(jnp.round(pixel[0]), 0, r.height - 1).astype(jnp.int32)
-  col = jnp.clip(jnp.round(pixel[1]), 0, r.width - 1).astype(jnp.int32)
-  origins, dirs = r.pixel_rays(r.default_params())
-  o, d = origins[row * r.width + col], dirs[row * r.width + col]
-  dist = frame.distance[row, col]
-  t = jnp.where(jnp.isfinite(dist), dist, -o[2] / jnp.minimum(d[2], -1e-6))
-  p = o + t * d
+  p = r.unproject(pixel, frame.distance)
   theta = labels.angle_centre(bins, angle)
   size = labels.length_centre(bins, jnp.minimum(length, bins.no_poke - 1))
   return jnp.concatenate([p[:2], jnp.stack([theta, size])])

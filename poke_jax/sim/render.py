@@ -160,6 +160,20 @@ class Renderer:
     dirs = dirs / jnp.linalg.norm(dirs, axis=-1, keepdims=True)
     return jnp.broadcast_to(params.cam_pos, dirs.shape), dirs
 
+  def unproject(self, pixel: jax.Array, distance: jax.Array | None = None,
+                plane_z: jax.Array | float = 0.0) -> jax.Array:
+    """World point [3] seen at the pixel nearest to `pixel` (row, col), default camera:
+    the frame's `distance` map [H, W] along the pixel's ray where finite there, else where
+    the ray meets the horizontal plane at height `plane_z`."""
+    row = jnp.clip(jnp.round(pixel[0]), 0, self.height - 1).astype(jnp.int32)
+    col = jnp.clip(jnp.round(pixel[1]), 0, self.width - 1).astype(jnp.int32)
+    origins, dirs = self.pixel_rays(self.default_params())
+    o, d = origins[row * self.width + col], dirs[row * self.width + col]
+    t = (plane_z - o[2]) / jnp.minimum(d[2], -1e-6)
+    if distance is not None:
+      t = jnp.where(jnp.isfinite(distance[row, col]), distance[row, col], t)
+    return o + t * d
+
   def project(self, points: jax.Array, params: RenderParams | None = None) -> jax.Array:
     """Pixel coordinates [..., 2] as (row, col) of world points [..., 3], inverse of `pixel_rays`.
 

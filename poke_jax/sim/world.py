@@ -210,20 +210,35 @@ class PokeWorld:
     return State(data=mjx.kinematics(self.mjx_model, data), object_mask=mask, num_steps=steps)
 
   def poke(self, state: State, action: jax.Array) -> State:
-    """Executes one poke [x, y, theta, length] and simulates until objects are at rest."""
+    """Executes one poke [x, y, theta, length] and simulates until objects are at rest.
+
+    One `while_loop` of physics steps runs the finger's schedule, then (the finger pinned
+    out of view) the settling: one `mjx.step` in the compiled program instead of two,
+    which halves the poke's compile time and changes no result.
+    """
     cfg = self.config
+    mask = state.object_mask
     p1, p2 = poke_endpoints(action)
-    n_down, n_push, n_up = cfg.descend_steps, cfg.push_steps, cfg.lift_steps
-    data = self._pin(state.data, state.object_mask, jnp.append(p1, cfg.hover_height))
+    targets = finger_targets(cfg, p1, p2)
+    n = targets.shape[0]
+    data = self._pin(state.data, mask, jnp.append(p1, cfg.hover_height))
 
-    def step(d, target):
-      return mjx.step(self.mjx_model, d.replace(ctrl=target)), None
+    def moving(carry):
+      d, i = carry
+      settled = i - n
+      return (settled < max(cfg.min_settle_steps, 1)) | (
+          (settled < cfg.settle_steps) & ~self.at_rest(State(d, mask, settled)))
 
-    data, _ = jax.lax.scan(step, data, finger_targets(cfg, p1, p2))
-    data = self._pin(data, state.object_mask, jnp.asarray(cfg.retract))
-    data, steps = self._settle(data, state.object_mask)
-    return State(data=mjx.kinematics(self.mjx_model, data), object_mask=state.object_mask,
-                 num_steps=steps + n_down + n_push + n_up)
+    def step(carry):
+      d, i = carry
+      pinned = self._pin(d, mask, jnp.asarray(cfg.retract))
+      d = jax.tree_util.tree_map(lambda a, b: jnp.where(i == n, a, b), pinned, d)
+      d = d.replace(ctrl=jnp.where(i < n, targets[jnp.minimum(i, n - 1)], d.ctrl))
+      return mjx.step(self.mjx_model, d), i + 1
+
+    data, steps = jax.lax.while_loop(moving, step, (data, jnp.int32(0)))
+    return State(data=mjx.kinematics(self.mjx_model, data), object_mask=mask,
+                 num_steps=steps)
 
   def render_params(self) -> render_lib.RenderParams:
     return self.renderer.default_params()
