@@ -243,3 +243,39 @@ def test_large_splits_spill_to_disk_without_tensorflow(tiny_dataset, tmp_path, m
   assert len(a) == len(b)
   for i in range(0, len(a), 7):
     np.testing.assert_array_equal(a[i]['image_after'], b[i]['image_after'])
+
+
+@pytest.mark.slow
+def test_mjx_generation_sharded_over_four_devices_matches_one(tmp_path):
+  """`generate` with the mjx backend spreads worlds over all local devices (batches padded
+  to a multiple of the device count) and writes the same dataset as on one device, up to
+  floating-point rounding of the physics (other per-device batch shapes vectorize
+  differently), which contact dynamics amplify over an episode's pokes."""
+  sources = {}
+  for devices in (1, 4):
+    env = dict(os.environ, XLA_FLAGS=f'--xla_force_host_platform_device_count={devices}',
+               JAX_COMPILATION_CACHE_DIR=os.environ.get('JAX_CACHE_DIR',
+                                                        str(ROOT / '.jax_cache')))
+    work = tmp_path / f'd{devices}'
+    result = subprocess.run(
+        [sys.executable, '-m', 'poke_jax.experiments.generate',
+         f'--config={ROOT}/poke_jax/configs/default.py:tiny', f'--workdir={work}',
+         '--config.data.backend=mjx', '--config.data.num_pokes=30',
+         '--config.data.batch_size=6'],
+        capture_output=True, text=True, cwd=ROOT, env=env, timeout=900)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert f'{devices} device' in result.stdout, result.stdout[-1000:]
+    sources[devices] = dataset.load(work / 'data')
+  same_location = []
+  for split, one in sources[1].items():
+    four = sources[4][split]
+    assert len(one) == len(four) > 0
+    for i in range(len(one)):
+      a, b = one[i], four[i]
+      for name in ('episode_id', 'step', 'angle_bin', 'length_bin'):
+        np.testing.assert_array_equal(a[name], b[name], err_msg=f'{split}[{i}].{name}')
+      np.testing.assert_array_equal(a['poke'][2:], b['poke'][2:])   # theta, length
+      if a['step'] == 0:
+        np.testing.assert_allclose(a['object_pos_before'], b['object_pos_before'], atol=1e-3)
+      same_location.append(a['location_bin'] == b['location_bin'])
+  assert np.mean(same_location) >= 0.75

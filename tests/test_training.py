@@ -2,6 +2,7 @@
 
 import json
 import os
+import socket
 import subprocess
 import sys
 
@@ -81,22 +82,43 @@ def test_dataset_that_does_not_fit_the_model(tiny_dataset, tmp_path):
   assert not (tmp_path / 'checkpoints').exists()
 
 
-def test_four_devices_give_the_same_loss_as_one(tiny_dataset, tmp_path):
+def _train_processes(data_dir, work, devices: int, processes: int = 1):
+  """Runs the train entry point (tiny) as `processes` processes of `devices` CPU devices
+  each; returns process 0's stdout."""
+  env = dict(os.environ, XLA_FLAGS=f'--xla_force_host_platform_device_count={devices}',
+             JAX_COMPILATION_CACHE_DIR=os.environ.get('JAX_CACHE_DIR',
+                                                      str(ROOT / '.jax_cache')))
+  args = [sys.executable, '-m', 'poke_jax.experiments.train',
+          f'--config={ROOT}/poke_jax/configs/default.py:tiny', f'--workdir={work}',
+          f'--config.train.data_dir={data_dir}', '--config.data.backend=mujoco',
+          '--config.eval.after_training.num_episodes=0']
+  if processes > 1:
+    with socket.socket() as s:
+      s.bind(('localhost', 0))
+      port = s.getsockname()[1]
+    args += ['--distributed', f'--coordinator_address=localhost:{port}',
+             f'--num_processes={processes}']
+  runs = [subprocess.Popen(args + ([f'--process_id={i}'] if processes > 1 else []),
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           cwd=ROOT, env=env) for i in range(processes)]
+  outs = [r.communicate(timeout=600) for r in runs]
+  for r, (_, err) in zip(runs, outs):
+    assert r.returncode == 0, err[-2000:]
+  return outs[0][0]
+
+
+def test_four_devices_and_two_processes_give_the_same_loss_as_one(tiny_dataset, tmp_path):
+  """Data parallelism over 4 devices of one process, and over 2 processes of 2 devices
+  each (jax.distributed on CPU, gloo collectives), trains like one device."""
   _, data_dir, _ = tiny_dataset
   losses = {}
-  for devices in (1, 4):
-    env = dict(os.environ, XLA_FLAGS=f'--xla_force_host_platform_device_count={devices}',
-               JAX_COMPILATION_CACHE_DIR=str(ROOT / '.jax_cache'))
-    work = tmp_path / f'd{devices}'
-    result = subprocess.run(
-        [sys.executable, '-m', 'poke_jax.experiments.train',
-         f'--config={ROOT}/poke_jax/configs/default.py:tiny', f'--workdir={work}',
-         f'--config.train.data_dir={data_dir}', '--config.data.backend=mujoco',
-         '--config.eval.after_training.num_episodes=0'],
-        capture_output=True, text=True, cwd=ROOT, env=env, timeout=600)
-    assert result.returncode == 0, result.stderr[-2000:]
-    summary, _ = json.JSONDecoder().raw_decode(result.stdout[result.stdout.index('{'):])
-    assert summary['devices'] == devices
+  for devices, processes in ((1, 1), (4, 1), (2, 2)):
+    work = tmp_path / f'd{devices}p{processes}'
+    out = _train_processes(data_dir, work, devices, processes)
+    summary, _ = json.JSONDecoder().raw_decode(out[out.index('{'):])
+    assert (summary['devices'], summary['processes']) == (devices * processes, processes)
     rows = [json.loads(l) for l in (work / 'metrics.jsonl').read_text().splitlines()]
-    losses[devices] = [r['loss'] for r in rows if 'split' not in r]
-  np.testing.assert_allclose(losses[1], losses[4], rtol=1e-4)
+    losses[devices, processes] = [r['loss'] for r in rows if 'split' not in r]
+    assert (work / 'checkpoints').is_dir()
+  np.testing.assert_allclose(losses[1, 1], losses[4, 1], rtol=1e-4)
+  np.testing.assert_allclose(losses[1, 1], losses[2, 2], rtol=1e-4)

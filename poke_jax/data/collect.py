@@ -7,9 +7,10 @@ part), p itself is where that pixel's ray meets the object, theta is uniform in
 [0, 2 pi) and the length uniform in `sim.poke_length`. A `data.no_poke_fraction` of the
 steps executes nothing: after-image = before-image, length bin `no_poke`.
 
-Backends: `mjx` (MJX under jit(vmap), for GPUs) and `mujoco` (the C engine through
-`CpuPhysics`, for CPUs); both render with the same JAX renderer. Randomness is derived
-from (seed, episode id, step) alone, so a dataset does not depend on the batch size.
+Backends: `mjx` (MJX under jit(vmap), for GPUs; the batch of worlds is sharded over all
+local devices) and `mujoco` (the C engine through `CpuPhysics`, for CPUs); both render
+with the same JAX renderer. Randomness is derived from (seed, episode id, step) alone, so
+a dataset does not depend on the batch size or the number of devices.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import ml_collections
 import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
 from poke_jax.data import labels
 from poke_jax.sim import cpu_physics
@@ -69,13 +71,21 @@ def keep_where(skip, old, new):
 
 
 class _MjxBackend:
+  """MJX under jit(vmap); worlds sharded over the local devices (computation follows the
+  sharding of the reset keys and the actions; batches are padded to a multiple of the
+  device count by `Collector`)."""
+
   def __init__(self, world):
     self.fns = probes.batched(world)
+    devices = np.asarray(jax.local_devices())
+    self.sharding = NamedSharding(Mesh(devices, ('worlds',)), P('worlds'))
+    self.batch_multiple = devices.size
 
   def reset(self, keys):
-    return self.fns['reset'](keys)
+    return self.fns['reset'](jax.device_put(keys, self.sharding))
 
   def poke(self, state, actions, skip):
+    actions, skip = jax.device_put((actions, jnp.asarray(skip)), self.sharding)
     return keep_where(skip, state, self.fns['poke'](state, actions))
 
   def pose(self, state):
@@ -86,6 +96,8 @@ class _MjxBackend:
 
 
 class _CpuBackend:
+  batch_multiple = 1
+
   def __init__(self, world, num_threads):
     self.physics = cpu_physics.CpuPhysics(world, num_threads or None)
 
@@ -150,6 +162,10 @@ class Collector:
   def episodes(self, episode_ids: np.ndarray) -> Iterator[dict[str, np.ndarray]]:
     """Runs episodes `episode_ids` [B] as one batch; yields one example per (episode, step)."""
     cfg = self.config
+    real = len(episode_ids)
+    # Padding with repeats of the last episode, dropped below, fills every device.
+    pad = -real % self.backend.batch_multiple
+    episode_ids = np.concatenate([episode_ids, np.repeat(episode_ids[-1:], pad)])
     base = jax.random.key(cfg.seed)
     ep_keys = jax.vmap(lambda e: jax.random.fold_in(base, e))(jnp.asarray(episode_ids))
     state = self.backend.reset(jax.vmap(lambda k: jax.random.fold_in(k, 0))(ep_keys))
@@ -170,7 +186,7 @@ class Collector:
       _, _, p1, q1 = self._compact(mask, pos2, quat2)
       rgb0, rgb1 = np.asarray(frame.rgb), np.asarray(after.rgb)
       length_bin = np.where(skip, self.bins.no_poke, poke['length_bin'])
-      for b, episode in enumerate(episode_ids):
+      for b, episode in enumerate(episode_ids[:real]):
         yield dict(
             image_before=rgb0[b], image_after=rgb1[b],
             location_bin=np.int32(poke['location_bin'][b]),

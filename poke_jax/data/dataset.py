@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import pathlib
 import shutil
 import time
 
+import jax
 import ml_collections
 import numpy as np
 import tensorflow_datasets as tfds
@@ -220,7 +222,10 @@ def generate(config, data_dir: pathlib.Path) -> str:
   b.download_and_prepare()
   seconds = time.perf_counter() - start
   total = sum(s.num_examples for s in b.info.splits.values())
-  return b.stats.summary(seconds, total)
+  backend = resolve_backend(config)
+  where = (f'{jax.local_device_count()} device(s)' if backend == 'mjx'
+           else f'{config.data.num_threads or os.cpu_count()} thread(s)')
+  return f'[{backend}, {where}] ' + b.stats.summary(seconds, total)
 
 
 def stored_config(data_dir: str | pathlib.Path):

@@ -2,12 +2,13 @@
 
   python -m poke_jax.experiments.evaluate --workdir DIR \
       [--config.eval.suites=near,far] [--config.eval.planners=greedy,blob] \
-      [--config.eval.num_episodes=64]
+      [--config.eval.num_episodes=64] [--out OUT]
 
 Loads DIR/config.json and the latest checkpoint in DIR/checkpoints; the `eval` section
 comes from the command line's config (defaults of the variant, with overrides). Writes
-DIR/eval/metrics.json, bar charts (relative_location_error.png, pose_error.png) and
-filmstrips and videos of sample episodes under DIR/eval/episodes/.
+OUT/metrics.json (OUT defaults to DIR/eval), bar charts (relative_location_error.png,
+pose_error.png) and filmstrips and videos of sample episodes under OUT/episodes/; give
+another OUT to keep an earlier evaluation.
 """
 
 from absl import flags
@@ -19,6 +20,7 @@ from poke_jax.evaluation import runner
 from poke_jax.experiments import cli
 
 cli.define_flags()
+flags.DEFINE_string('out', None, 'Output directory (default: WORKDIR/eval).')
 FLAGS = flags.FLAGS
 
 
@@ -28,7 +30,7 @@ def main(argv):
     raise cli.UserError('--workdir is required: the training run to evaluate')
   config = runner.with_eval_section(checkpoints.load_config(FLAGS.workdir), FLAGS.config)
   params, step = checkpoints.load_params(config, FLAGS.workdir)
-  out = cli.workdir(f'{FLAGS.workdir}/eval')
+  out = cli.workdir(FLAGS.out or f'{FLAGS.workdir}/eval')
   print(f'evaluating the checkpoint of step {step} in {FLAGS.workdir}')
   results = runner.evaluate(config, params, out)
   print(figures.table(results, metrics.METRICS))

@@ -6,10 +6,17 @@
 Resumes from the latest checkpoint in the workdir. A finished run ends with a short
 closed-loop evaluation (`eval.after_training`: greedy and blob on near and far tasks)
 written to WORKDIR/eval/after_training/.
+
+Several hosts (or processes): run the same command on each with `--distributed`, which
+calls `jax.distributed.initialize`; its settings come from `--coordinator_address`,
+`--num_processes`, `--process_id` or, left out, from the cluster (SLURM, Open MPI, ...).
+The batch is sharded over every process's devices; the workdir must be shared. The
+closed-loop evaluation is left to `poke_jax.experiments.evaluate` on one host.
 """
 
 import json
 
+import jax
 from absl import flags
 
 from poke_jax.evaluation import checkpoints
@@ -20,17 +27,30 @@ from poke_jax.experiments import cli
 from poke_jax.training import trainer
 
 cli.define_flags(default_workdir='runs/default')
+flags.DEFINE_bool('distributed', False, 'Multi-process run: call jax.distributed.initialize.')
+flags.DEFINE_string('coordinator_address', None, 'host:port of process 0 (--distributed).')
+flags.DEFINE_integer('num_processes', None, 'Number of processes (--distributed).')
+flags.DEFINE_integer('process_id', None, 'This process\'s index (--distributed).')
 FLAGS = flags.FLAGS
 
 
 def main(argv):
   del argv
+  if FLAGS.distributed:
+    jax.config.update('jax_cpu_collectives_implementation', 'gloo')  # For CPU processes.
+    jax.distributed.initialize(FLAGS.coordinator_address, FLAGS.num_processes,
+                               FLAGS.process_id)
   workdir = cli.workdir(FLAGS.workdir)
   config = FLAGS.config
   summary = trainer.train_and_evaluate(config, workdir)
+  if jax.process_index() > 0:
+    return
   print(json.dumps(summary, indent=2))
   short = config.eval.after_training
-  if 'validation' in summary and short.num_episodes > 0:  # Training finished.
+  if jax.process_count() > 1:
+    print('closed-loop evaluation: run poke_jax.experiments.evaluate --workdir '
+          f'{workdir} on one host')
+  elif 'validation' in summary and short.num_episodes > 0:  # Training finished.
     params, _ = checkpoints.load_params(config, workdir)
     print(f'closed-loop evaluation: {short.num_episodes} episodes per suite')
     results = runner.evaluate(config, params, workdir / 'eval' / 'after_training',

@@ -62,7 +62,8 @@ def nbytes(source) -> int:
 class HostBatches:
   """Prefetching iterator of device batches for steps start, start + 1, ..."""
 
-  def __init__(self, source, seed, batch_size, start_step, sharding, prefetch: int = 2):
+  def __init__(self, source, seed, batch_size, start_step, put, prefetch: int = 2):
+    """`put` makes device arrays of a host batch (e.g. `trainer.global_array`)."""
     self._queue = queue.Queue(maxsize=prefetch)
     self._stop = threading.Event()
 
@@ -71,7 +72,7 @@ class HostBatches:
       try:
         while not self._stop.is_set():
           batch = read(source, batch_indices(seed, step, batch_size, len(source)))
-          self._queue.put(jax.device_put(batch, sharding))
+          self._queue.put(put(batch))
           step += 1
       except Exception as e:  # pylint: disable=broad-except
         self._queue.put(e)    # Re-raised by __next__ instead of hanging it.

@@ -3,9 +3,15 @@
 `train_and_evaluate(config, workdir)` is the whole job (the entry point, tests and
 notebooks call it): it makes sure the dataset exists (generating it if not), restores the
 latest checkpoint in `workdir/checkpoints` if there is one, trains with `train_step` under
-`jax.jit` (state donated) data-parallel over all local devices (a 1-D `jax.sharding.Mesh`:
+`jax.jit` (state donated) data-parallel over all devices (a 1-D `jax.sharding.Mesh`:
 batch sharded, parameters replicated), logs to `metrics.jsonl` and TensorBoard, evaluates
 on the validation split and returns a summary.
+
+Multi-process (multi-host) runs, started with `jax.distributed.initialize` (the train
+entry point's `--distributed`), use the same code: every process computes the same batch
+indices and supplies the shards of its own devices (`global_array`); process 0 alone
+generates a missing dataset and writes config.json, metrics.jsonl and TensorBoard; orbax
+checkpoints collectively. The workdir must be on a filesystem that every host sees.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import orbax.checkpoint as ocp
 import tqdm
 from flax import struct
 from flax.training import train_state
+from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
 from poke_jax.data import dataset
@@ -105,6 +112,22 @@ class _Accumulator:
     return _Accumulator(jax.tree_util.tree_map(jnp.add, self.sums, metrics), self.count + 1, bad)
 
 
+def global_array(tree, sharding: NamedSharding):
+  """Host numpy pytree -> jax.Arrays laid out by `sharding`, each process filling only its
+  own devices' shards (the same on one process as `jax.device_put`)."""
+  def put(x):
+    x = np.asarray(x)
+    return jax.make_array_from_callback(x.shape, sharding, lambda index: x[index])
+  return jax.tree_util.tree_map(put, tree)
+
+
+def to_host(tree):
+  """Replicated jax.Arrays (metrics, the step) -> numpy, from this process's first shard
+  (`jax.device_get` cannot fetch arrays that span other processes' devices)."""
+  return jax.tree_util.tree_map(
+      lambda x: np.asarray(x.addressable_data(0)) if isinstance(x, jax.Array) else x, tree)
+
+
 def _check_dataset(config, source) -> None:
   """Raises ValueError naming the field where the dataset does not fit the model."""
   ex = source[0]
@@ -160,10 +183,10 @@ def evaluate(config, params, source, mesh, max_batches: int = 0, step=None) -> d
   sharding = NamedSharding(mesh, P('data'))
   totals = None
   for i in range(n):
-    batch = jax.device_put(input_pipeline.read(source, range(i * bs, (i + 1) * bs)), sharding)
+    batch = global_array(input_pipeline.read(source, range(i * bs, (i + 1) * bs)), sharding)
     m = step(params, batch)
     totals = m if totals is None else jax.tree_util.tree_map(jnp.add, totals, m)
-  return {k: float(v) / n for k, v in jax.device_get(totals).items()}
+  return {k: float(v) / n for k, v in to_host(totals).items()}
 
 
 def ensure_dataset(config, workdir: pathlib.Path) -> pathlib.Path:
@@ -172,15 +195,34 @@ def ensure_dataset(config, workdir: pathlib.Path) -> pathlib.Path:
   `train.data_dir` (checked against the model by `_check_dataset`)."""
   if not config.train.data_dir:
     data_dir = workdir / 'data'
-    if not dataset.check_existing(config, data_dir):  # Refuses one of another config.
-      print(f'no dataset in {data_dir}: generating it')
-      print(dataset.generate(config, data_dir))
-    return data_dir
-  data_dir = pathlib.Path(config.train.data_dir)
-  if not dataset.is_complete(data_dir):
+    missing = not dataset.check_existing(config, data_dir)  # Refuses one of another config.
+  else:
+    data_dir = pathlib.Path(config.train.data_dir)
+    missing = not dataset.is_complete(data_dir)
+  if missing and jax.process_index() == 0:
     print(f'no dataset in {data_dir}: generating it')
     print(dataset.generate(config, data_dir))
+  if jax.process_count() > 1:
+    multihost_utils.sync_global_devices('dataset ready')
   return data_dir
+
+
+class _NoLog:
+  """Stands for the log file and the TensorBoard writer on processes other than 0."""
+
+  def __getattr__(self, name):
+    return lambda *args, **kwargs: None
+
+
+def _open_logs(workdir: pathlib.Path, start: int):
+  """metrics.jsonl (rows past the restored step, from a run that was lost, dropped) open
+  for appending, and a TensorBoard writer."""
+  from tensorboardX import SummaryWriter  # pylint: disable=g-import-not-at-top
+  log_path = workdir / 'metrics.jsonl'
+  if log_path.exists():
+    kept = [l for l in log_path.read_text().splitlines() if json.loads(l)['step'] <= start]
+    log_path.write_text(''.join(l + '\n' for l in kept))
+  return log_path.open('a'), SummaryWriter(str(workdir / 'tensorboard'))
 
 
 def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
@@ -196,17 +238,22 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
   workdir = pathlib.Path(workdir)
   t = config.train
   devices = jax.devices()
+  primary = jax.process_index() == 0
   validate(config, len(devices))
   workdir.mkdir(parents=True, exist_ok=True)
   data_dir = ensure_dataset(config, workdir)
   sources = dataset.load(data_dir)
   train_source, val_source = sources['train'], sources['validation']
   _check_dataset(config, train_source)
-  (workdir / 'config.json').write_text(config.to_json_best_effort(indent=2, sort_keys=True))
+  if primary:
+    (workdir / 'config.json').write_text(config.to_json_best_effort(indent=2, sort_keys=True))
 
   mesh = Mesh(np.asarray(devices), ('data',))
   replicated, batch_sharding = NamedSharding(mesh, P()), NamedSharding(mesh, P('data'))
-  state = jax.device_put(create_train_state(config, jax.random.PRNGKey(config.seed)), replicated)
+  state = create_train_state(config, jax.random.PRNGKey(config.seed))
+  state = state.replace(**global_array(
+      dict(step=state.step, params=state.params, opt_state=state.opt_state, rng=state.rng),
+      replicated))
   manager = ocp.CheckpointManager(
       (workdir / 'checkpoints').absolute(),
       options=ocp.CheckpointManagerOptions(max_to_keep=t.keep_checkpoints,
@@ -214,14 +261,15 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
   if manager.latest_step() is not None:
     abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, state)
     state = manager.restore(manager.latest_step(), args=ocp.args.StandardRestore(abstract))
-    print(f'resumed from step {int(state.step)}')
-  start = int(state.step)
+    if primary:
+      print(f'resumed from step {int(to_host(state.step))}')
+  start = int(to_host(state.step))
 
   on_device = t.data_on_device == 'device' or (
       t.data_on_device == 'auto' and input_pipeline.nbytes(train_source) <= t.max_device_bytes)
   step_fn = functools.partial(train_step, config)
   if on_device:
-    data = jax.device_put(input_pipeline.read_all(train_source), replicated)
+    data = global_array(input_pipeline.read_all(train_source), replicated)
 
     def device_step(state, data, indices):
       batch = jax.lax.with_sharding_constraint(input_pipeline.gather(data, indices),
@@ -229,26 +277,21 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
       return step_fn(state, batch)
 
     jitted = jax.jit(device_step, donate_argnums=0)
-    next_batch = lambda step: (data, jnp.asarray(input_pipeline.batch_indices(
-        config.seed, step, t.batch_size, len(train_source))))
+    next_batch = lambda step: (data, global_array(input_pipeline.batch_indices(
+        config.seed, step, t.batch_size, len(train_source)), replicated))
     batches = None
   else:
     jitted = jax.jit(step_fn, donate_argnums=0)
     batches = input_pipeline.HostBatches(train_source, config.seed, t.batch_size, start,
-                                         batch_sharding)
+                                         lambda b: global_array(b, batch_sharding))
     next_batch = lambda step: (next(batches),)
 
-  from tensorboardX import SummaryWriter  # pylint: disable=g-import-not-at-top
-  writer = SummaryWriter(str(workdir / 'tensorboard'))
-  log_path = workdir / 'metrics.jsonl'
-  if log_path.exists():  # Rows past the restored step belong to a run that was lost.
-    kept = [l for l in log_path.read_text().splitlines() if json.loads(l)['step'] <= start]
-    log_path.write_text(''.join(l + '\n' for l in kept))
-  log = log_path.open('a')
+  log, writer = _open_logs(workdir, start) if primary else (_NoLog(), _NoLog())
   eval_fn = jax.jit(functools.partial(eval_step, config))
   end = t.num_steps if stop_after is None else min(stop_after, t.num_steps)
   acc = None
-  bar = tqdm.tqdm(total=t.num_steps, initial=start, desc='train', unit='step')
+  bar = tqdm.tqdm(total=t.num_steps, initial=start, desc='train', unit='step',
+                  disable=not primary)
   tic, last = time.perf_counter(), start
   try:
     for step in range(start, end):
@@ -259,7 +302,7 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
       if saving and int(acc.bad_step) >= 0:  # Never checkpoint a non-finite state.
         raise NonFiniteLoss(f'loss is not finite at step {int(acc.bad_step)}')
       if done % t.log_every == 0 or done == end:
-        host = jax.device_get(acc)
+        host = to_host(acc)
         if host.bad_step >= 0:
           raise NonFiniteLoss(f'loss is not finite at step {int(host.bad_step)}')
         rate = (done - last) * t.batch_size / (time.perf_counter() - tic)
@@ -283,14 +326,16 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
     if batches is not None:
       batches.close()
   manager.wait_until_finished()
-  summary = dict(step=int(state.step), workdir=str(workdir), data_dir=str(data_dir),
-                 data_on_device=bool(on_device), devices=len(devices))
-  if int(state.step) >= t.num_steps:
-    if manager.latest_step() != int(state.step):
-      manager.save(int(state.step), args=ocp.args.StandardSave(state), force=True)
+  final = int(to_host(state.step))
+  summary = dict(step=final, workdir=str(workdir), data_dir=str(data_dir),
+                 data_on_device=bool(on_device), devices=len(devices),
+                 processes=jax.process_count())
+  if final >= t.num_steps:
+    if manager.latest_step() != final:
+      manager.save(final, args=ocp.args.StandardSave(state), force=True)
       manager.wait_until_finished()
     val = evaluate(config, state.params, val_source, mesh, 0, eval_fn)
-    _log_eval(log, writer, int(state.step), val)
+    _log_eval(log, writer, final, val)
     d = config.data
     summary.update(validation=val, chance=dict(location_acc=1 / d.location_grid ** 2,
                                                angle_acc=1 / d.angle_bins))
