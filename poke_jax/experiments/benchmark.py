@@ -123,8 +123,12 @@ PEAK_TFLOPS = {'H100': 790.0, 'H200': 790.0}
 
 
 def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float]:
-  """Times `train_step` on random on-device batches of `train.batch_size` pairs."""
+  """Times `train_step` on random on-device batches of `train.batch_size` pairs, sharded
+  over all local devices as the trainer does (parameters replicated)."""
+  from jax.sharding import Mesh, NamedSharding, PartitionSpec as P  # pylint: disable=g-import-not-at-top
   from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
+  mesh = Mesh(np.asarray(jax.local_devices()), ('data',))
+  trainer.validate(config, mesh.size)
   b = config.train.batch_size
   h, w = config.render.height, config.render.width
   key = jax.random.key(0)
@@ -137,12 +141,15 @@ def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float
       angle_bin=jax.random.randint(k3, (b,), 0, d.angle_bins),
       length_bin=jax.random.randint(k3, (b,), 0, d.length_bins + 1),
       poke=jax.random.uniform(k3, (b, 4)) * 0.1)
-  state = trainer.create_train_state(config, jax.random.PRNGKey(0))
+  batch = jax.device_put(batch, NamedSharding(mesh, P('data')))
+  state = jax.device_put(trainer.create_train_state(config, jax.random.PRNGKey(0)),
+                         NamedSharding(mesh, P()))
   step = jax.jit(functools.partial(trainer.train_step, config), donate_argnums=0)
   compiled = step.lower(state, batch).compile()
   cost = compiled.cost_analysis()
   cost = cost[0] if isinstance(cost, (list, tuple)) else cost
-  flops = float(cost.get('flops', 0.0)) if cost else 0.0
+  # The cost of the partitioned (per-device) program: times the devices for the step's.
+  flops = mesh.size * float(cost.get('flops', 0.0)) if cost else 0.0
   (state, _), t_compile = _timed(step, state, batch)
   steps = max(5, 20 * repeats)
   start = time.perf_counter()
@@ -153,11 +160,12 @@ def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float
   kind = jax.devices()[0].device_kind
   peak = peak_tflops or next((v for k, v in PEAK_TFLOPS.items() if k in kind), 0.0)
   rate = flops * steps / seconds
-  out = {'batch': b, 'device': kind, 'first_call_s incl. compile': t_compile,
+  out = {'batch': b, 'device': kind, 'devices': mesh.size,
+         'first_call_s incl. compile': t_compile,
          'samples_per_s': b * steps / seconds, 'step_ms': 1e3 * seconds / steps,
          'gflop_per_sample (XLA cost analysis)': flops / b / 1e9,
          'achieved_tflops': rate / 1e12}
-  out['mfu_percent'] = 100 * rate / (peak * 1e12) if peak else float('nan')
+  out['mfu_percent'] = 100 * rate / (mesh.size * peak * 1e12) if peak else float('nan')
   return out
 
 
