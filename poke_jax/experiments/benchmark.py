@@ -122,6 +122,32 @@ def benchmark_eval(config, batch: int, repeats: int, planner: str = 'greedy') ->
 PEAK_TFLOPS = {'H100': 790.0, 'H200': 790.0}
 
 
+def matmul_flops(fn, *args) -> float:
+  """FLOPs of the convolutions and matrix products in `fn(*args)`'s jaxpr (forward and
+  backward, nested jaxprs included, a loop body once): the count MFU is defined on.
+  Counted from the jaxpr because XLA's cost analysis misses the GPU's cuDNN convolutions."""
+  def count(jaxpr) -> float:
+    total = 0.0
+    for eqn in jaxpr.eqns:
+      out = eqn.outvars[0].aval
+      if eqn.primitive.name == 'dot_general':
+        (contract, _), _ = eqn.params['dimension_numbers']
+        lhs = eqn.invars[0].aval.shape
+        total += 2.0 * np.prod(out.shape) * np.prod([lhs[d] for d in contract])
+      elif eqn.primitive.name == 'conv_general_dilated':
+        rhs = eqn.invars[1].aval.shape
+        spec = eqn.params['dimension_numbers'].rhs_spec   # (out, in, *spatial) axes.
+        per_output = rhs[spec[1]] * np.prod([rhs[d] for d in spec[2:]])
+        total += 2.0 * np.prod(out.shape) * per_output
+      for value in eqn.params.values():
+        for sub in value if isinstance(value, (tuple, list)) else (value,):
+          sub = getattr(sub, 'jaxpr', sub)     # ClosedJaxpr -> Jaxpr.
+          if hasattr(sub, 'eqns'):
+            total += count(sub)
+    return total
+  return count(jax.make_jaxpr(fn)(*args).jaxpr)
+
+
 def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float]:
   """Times `train_step` on random on-device batches of `train.batch_size` pairs, sharded
   over all local devices as the trainer does (parameters replicated)."""
@@ -145,11 +171,7 @@ def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float
   state = jax.device_put(trainer.create_train_state(config, jax.random.PRNGKey(0)),
                          NamedSharding(mesh, P()))
   step = jax.jit(functools.partial(trainer.train_step, config), donate_argnums=0)
-  compiled = step.lower(state, batch).compile()
-  cost = compiled.cost_analysis()
-  cost = cost[0] if isinstance(cost, (list, tuple)) else cost
-  # The cost of the partitioned (per-device) program: times the devices for the step's.
-  flops = mesh.size * float(cost.get('flops', 0.0)) if cost else 0.0
+  flops = matmul_flops(step, state, batch)
   (state, _), t_compile = _timed(step, state, batch)
   steps = max(5, 20 * repeats)
   start = time.perf_counter()
@@ -163,7 +185,7 @@ def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float
   out = {'batch': b, 'device': kind, 'devices': mesh.size,
          'first_call_s incl. compile': t_compile,
          'samples_per_s': b * steps / seconds, 'step_ms': 1e3 * seconds / steps,
-         'gflop_per_sample (XLA cost analysis)': flops / b / 1e9,
+         'gflop_per_sample (convs and matmuls)': flops / b / 1e9,
          'achieved_tflops': rate / 1e12}
   out['mfu_percent'] = 100 * rate / (mesh.size * peak * 1e12) if peak else float('nan')
   return out

@@ -156,7 +156,8 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     yaw = world_lib.yaw_from_quat(quat[obs.target])
     axes = jnp.array([[jnp.cos(yaw), jnp.sin(yaw)], [-jnp.sin(yaw), jnp.cos(yaw)]])
     contact = jnp.sum(jnp.abs(axes @ u) * half_extents[obs.target])
-    action = push_toward(xy, goal, radius[obs.target], contact, (lo, hi))
+    action = push_toward(xy, goal, radius[obs.target], contact, (lo, hi),
+                         config.eval.oracle_gain)
     return action, jnp.linalg.norm(goal - xy) < config.eval.oracle_stop
 
   return dict(greedy=greedy, forward_search=forward_search, random=random,
