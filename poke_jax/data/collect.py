@@ -10,7 +10,8 @@ steps executes nothing: after-image = before-image, length bin `no_poke`.
 Backends: `mjx` (MJX under jit(vmap), for GPUs; the batch of worlds is sharded over all
 local devices) and `mujoco` (the C engine through `CpuPhysics`, for CPUs); both render
 with the same JAX renderer. Randomness is derived from (seed, episode id, step) alone, so
-a dataset does not depend on the batch size or the number of devices.
+the random draws do not depend on the batch size or the number of devices (the mjx
+physics may differ by float rounding between per-device batch shapes).
 """
 
 from __future__ import annotations

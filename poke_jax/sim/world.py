@@ -147,12 +147,18 @@ class PokeWorld:
         jnp.linalg.norm(v[:, 3:], axis=-1) > self.config.rest_angular_speed)
     return ~jnp.any(moving & mask)
 
+  def _settling(self, data: mjx.Data, mask: jax.Array, steps: jax.Array) -> jax.Array:
+    """Whether settling goes on after `steps` settle steps: fewer than `min_settle_steps`,
+    or objects still moving and fewer than `settle_steps`."""
+    cfg = self.config
+    return (steps < cfg.min_settle_steps) | (
+        (steps < cfg.settle_steps) & ~self.at_rest(State(data, mask, steps)))
+
   def _settle(self, data: mjx.Data, mask: jax.Array) -> tuple[mjx.Data, jax.Array]:
     """Steps until all present objects are at rest or `settle_steps` have passed."""
     def moving(carry):
       d, i = carry
-      return (i < self.config.min_settle_steps) | (
-          (i < self.config.settle_steps) & ~self.at_rest(State(d, mask, i)))
+      return self._settling(d, mask, i)
 
     def step(carry):
       d, i = carry
@@ -214,7 +220,7 @@ class PokeWorld:
 
     One `while_loop` of physics steps runs the finger's schedule, then (the finger pinned
     out of view) the settling: one `mjx.step` in the compiled program instead of two,
-    which halves the poke's compile time and changes no result.
+    which halves the poke's compile time (results change only by float rounding).
     """
     cfg = self.config
     mask = state.object_mask
@@ -225,9 +231,8 @@ class PokeWorld:
 
     def moving(carry):
       d, i = carry
-      settled = i - n
-      return (settled < max(cfg.min_settle_steps, 1)) | (
-          (settled < cfg.settle_steps) & ~self.at_rest(State(d, mask, settled)))
+      # At least one step after the finger is pinned out of view at i == n.
+      return (i <= n) | self._settling(d, mask, i - n)
 
     def step(carry):
       d, i = carry

@@ -250,10 +250,7 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
 
   mesh = Mesh(np.asarray(devices), ('data',))
   replicated, batch_sharding = NamedSharding(mesh, P()), NamedSharding(mesh, P('data'))
-  state = create_train_state(config, jax.random.PRNGKey(config.seed))
-  state = state.replace(**global_array(
-      dict(step=state.step, params=state.params, opt_state=state.opt_state, rng=state.rng),
-      replicated))
+  state = global_array(create_train_state(config, jax.random.PRNGKey(config.seed)), replicated)
   manager = ocp.CheckpointManager(
       (workdir / 'checkpoints').absolute(),
       options=ocp.CheckpointManagerOptions(max_to_keep=t.keep_checkpoints,
@@ -299,8 +296,9 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
       acc = (_Accumulator.empty(metrics) if acc is None else acc).add(metrics, step)
       done = step + 1
       saving = manager.should_save(done)
-      if saving and int(acc.bad_step) >= 0:  # Never checkpoint a non-finite state.
-        raise NonFiniteLoss(f'loss is not finite at step {int(acc.bad_step)}')
+      bad_step = int(to_host(acc.bad_step)) if saving else -1
+      if bad_step >= 0:  # Never checkpoint a non-finite state.
+        raise NonFiniteLoss(f'loss is not finite at step {bad_step}')
       if done % t.log_every == 0 or done == end:
         host = to_host(acc)
         if host.bad_step >= 0:
