@@ -2,8 +2,9 @@
 # GPU measurements on the device machine (carry .whl, fetched by ../shared/tools/device-wheels):
 #   bash experiments/device_bench.sh PART...
 # Parts: train (train-step benchmark, paper and default), eval (greedy episodes, batch
-# 1024), world (MJX physics and renderer, batch 4096, pool 0), data (synthesis pairs/s with
-# the mjx backend at 64 and 227 px), generate (100K pokes, mjx backend, into /tmp/gen),
+# 1024), world (MJX physics and renderer, batch 4096, pool 0), data (synthesis pairs/s at
+# 64 px: mjx with 8192 worlds, mujoco on all cores with 1024), data227 (both at 227 px),
+# generate (100K pokes, mjx backend, 8192 worlds a batch, into /tmp/gen),
 # scale (issue 6, on a kind with several GPUs: paper training samples/s and mjx synthesis
 # pairs/s on 1, 2, 4 and 8 GPUs, weak scaling: per-GPU batch fixed).
 set -uo pipefail
@@ -19,7 +20,9 @@ for part in "$@"; do
     train) for v in paper default; do bench --only train --config=poke_jax/configs/default.py:$v; done;;
     eval) bench --only eval --batch 1024 --repeats 2;;
     world) bench --only world --batch 4096 --pool 0;;
-    data) bench --only data --batch 1024 --repeats 1 --backends mjx;;
+    data) bench --only data --batch 8192 --repeats 1 --backends mjx --sizes 64
+      bench --only data --batch 1024 --repeats 1 --backends mujoco --sizes 64;;
+    data227) bench --only data --batch 1024 --repeats 1 --backends mjx,mujoco --sizes 227;;
     scale) gpus=$(nvidia-smi -L | wc -l)
       for n in 1 2 4 8; do
         [ "$n" -le "$gpus" ] || break
@@ -31,6 +34,6 @@ for part in "$@"; do
       done
       unset CUDA_VISIBLE_DEVICES;;
     generate) python3 -m poke_jax.experiments.generate --workdir /tmp/gen --config.data.backend=mjx \
-        --config.data.num_pokes=100000 --config.data.batch_size=2048 2>&1 | tail -2 | filter;;
+        --config.data.num_pokes=100000 --config.data.batch_size=8192 2>&1 | tail -2 | filter;;
   esac
 done

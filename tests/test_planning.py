@@ -125,3 +125,33 @@ def test_missing_or_incompatible_checkpoints_name_the_workdir(tmp_path, eval_con
     checkpoints.load_params(other, tmp_path)
   with pytest.raises(FileNotFoundError, match=str(pathlib.Path('nowhere'))):
     checkpoints.load_config(tmp_path / 'nowhere')
+
+
+def test_oracle_contact_and_slide_on_model(world):
+  """The finger first touches a cube's face, edge-on or corner-on as turned, and a can's
+  side between its apothem and radius whatever the heading; a push's stroke counts the slide-on."""
+  m, fr = world.mj_model, planners.FINGER_RADIUS
+  outline = tasks_lib.footprint_outline(world)
+  touch = lambda slot, yaw, angle: float(tasks_lib.first_touch(
+      outline[slot], yaw, np.array([np.cos(angle), np.sin(angle)]), fr))
+  names = world.object_names
+  cube, can = names.index('cube'), names.index('can')
+  half = m.geom_size[m.geom_bodyid == world.body_ids[cube]][0, 0]
+  np.testing.assert_allclose(touch(cube, 0.0, 0.0), half + fr, atol=1e-6)
+  np.testing.assert_allclose(touch(cube, np.pi / 4, 0.0), np.sqrt(2) * half + fr, atol=1e-6)
+  np.testing.assert_allclose(touch(cube, 0.0, np.pi / 2), half + fr, atol=1e-6)
+  g = np.nonzero(m.geom_bodyid == world.body_ids[can])[0][0]    # A prism of n sides.
+  radius, sides = m.geom_size[g, 0], m.mesh_vertnum[m.geom_dataid[g]] // 2
+  for yaw, angle in [(0.0, 0.3), (1.0, 2.0), (2.5, -1.2)]:
+    assert radius * np.cos(np.pi / sides) + fr - 1e-6 < touch(can, yaw, angle) < radius + fr + 1e-6
+  decel = tasks_lib.slide_on_decel(world)
+  assert np.all(decel > 1.0), decel   # Nothing rolls in the tiny world: all slide (g mu).
+
+  xy, goal, contact, gain = np.zeros(2), np.array([0.06, 0.0]), 0.03, 1.0
+  for a in (np.inf, 2.0):
+    action, overshoots = planners.push_toward(xy, goal, 0.05, contact, (0.04, 0.12), gain,
+                                              decel=a, push_time=0.4)
+    stroke, end = float(action[3]), float(action[0] + 0.5 * action[3])
+    slide_on = 0.0 if np.isinf(a) else (stroke / 0.4) ** 2 / (2 * a)
+    np.testing.assert_allclose(end - (-contact - fr) + slide_on, gain * 0.06, atol=1e-6)
+    assert not overshoots

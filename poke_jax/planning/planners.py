@@ -67,26 +67,36 @@ FINGER_RADIUS = 0.012   # The finger capsule's radius in arena.xml.
 
 def push_toward(xy: jax.Array, goal_xy: jax.Array, radius: jax.Array, contact: jax.Array,
                 poke_length: tuple[float, float], gain: float = 0.8,
-                clearance: float = 0.02) -> jax.Array:
-  """A poke that pushes an object at `xy` straight towards `goal_xy`.
+                clearance: float = 0.02, decel: jax.Array | float = jnp.inf,
+                push_time: float = 1.0) -> tuple[jax.Array, jax.Array]:
+  """A poke that pushes an object at `xy` straight towards `goal_xy`, and whether even the
+  shortest poke would overshoot by more than the object is now off.
 
-  The finger comes down `clearance` behind the object's bounding `radius` and stops where
-  the object's centre, met at `contact` (footprint radius) plus the finger's radius, has
-  travelled `gain` of the way: short of the goal, because objects slide on after the
-  finger stops and a repeated push corrects an undershoot better than an overshoot. The
-  length is kept within `poke_length` (longer pushes stop early, shorter ones start
-  further back).
+  The finger comes down `clearance` behind the object's bounding `radius`, meets it at
+  `contact` (footprint reach along the push) plus the finger's radius, and pushes it
+  so far that, with the slide-on after the finger stops (speed v = stroke / `push_time`,
+  slowing at `decel`: v^2 / (2 decel)), the object travels `gain` of the distance: short
+  of the goal, as a repeated push corrects an undershoot better than an overshoot. The
+  stroke is kept within `poke_length` (a longer one stops early; a shorter one starts
+  further back, its slide-on that of the shortest stroke).
   """
   lo, hi = poke_length
   delta = goal_xy - xy
   dist = jnp.linalg.norm(delta)
   u = delta / jnp.maximum(dist, 1e-9)
   start = xy - (radius + clearance) * u
-  end = xy + (gain * dist - contact - FINGER_RADIUS) * u
-  wanted = jnp.dot(end - start, u)
-  length = jnp.clip(wanted, lo, hi)
-  p = jnp.where(wanted > hi, start + 0.5 * length * u, end - 0.5 * length * u)
-  return jnp.concatenate([p, jnp.stack([jnp.arctan2(u[1], u[0]), length])])
+  reach = radius + clearance - contact - FINGER_RADIUS     # Stroke before the finger touches.
+  travel = gain * dist
+  k = 1.0 / (2.0 * decel * push_time ** 2)                  # Slide-on per squared stroke.
+  # The stroke y with (y - reach) + k y^2 = travel (the stable root of the quadratic).
+  c = travel + reach
+  stroke = 2.0 * c / (1.0 + jnp.sqrt(jnp.maximum(1.0 + 4.0 * k * c, 0.0)))
+  length = jnp.clip(stroke, lo, hi)
+  push = jnp.maximum(travel - k * lo ** 2, 0.0)             # Contact travel of the shortest.
+  end_short = start + (reach + push) * u
+  p = jnp.where(stroke < lo, end_short - 0.5 * length * u, start + 0.5 * length * u)
+  action = jnp.concatenate([p, jnp.stack([jnp.arctan2(u[1], u[0]), length])])
+  return action, k * lo ** 2 > 2.0 * dist
 
 
 def make_planner(name: str, world: world_lib.PokeWorld,
@@ -98,7 +108,9 @@ def make_planner(name: str, world: world_lib.PokeWorld,
   bins = labels.Bins.from_config(config)
   lo, hi = (float(v) for v in config.sim.poke_length)
   radius = jnp.asarray(world.object_radius)
-  half_extents = jnp.asarray(tasks_lib.footprint_half_extents(world), jnp.float32)
+  outline = jnp.asarray(tasks_lib.footprint_outline(world), jnp.float32)
+  decel = jnp.asarray(tasks_lib.slide_on_decel(world), jnp.float32)
+  push_time = config.sim.push_steps * float(world.mj_model.opt.timestep)
   apply = lambda params, method, *args: model.apply({'params': params}, *args, method=method)
 
   def greedy(params, obs, key):
@@ -151,14 +163,14 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     del params, key
     pos, quat = world.object_pose(obs.state)
     xy, goal = pos[obs.target, :2], obs.goal_pos[:2]
-    # Where a push along u meets the footprint: its support distance along -u.
+    # Where the finger, pushing along u through the object's origin, first touches it.
     u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
     yaw = world_lib.yaw_from_quat(quat[obs.target])
-    axes = jnp.array([[jnp.cos(yaw), jnp.sin(yaw)], [-jnp.sin(yaw), jnp.cos(yaw)]])
-    contact = jnp.sum(jnp.abs(axes @ u) * half_extents[obs.target])
-    action = push_toward(xy, goal, radius[obs.target], contact, (lo, hi),
-                         config.eval.oracle_gain)
-    return action, jnp.linalg.norm(goal - xy) < config.eval.oracle_stop
+    contact = tasks_lib.first_touch(outline[obs.target], yaw, u, FINGER_RADIUS) - FINGER_RADIUS
+    action, overshoots = push_toward(xy, goal, radius[obs.target], contact, (lo, hi),
+                                     config.eval.oracle_gain, decel=decel[obs.target],
+                                     push_time=push_time)
+    return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots
 
   return dict(greedy=greedy, forward_search=forward_search, random=random,
               oracle=oracle)[name]

@@ -139,8 +139,10 @@ class CpuPhysics:
     return CpuState(qpos, qvel, state.object_mask, steps + targets.shape[1])
 
   def object_pose(self, state: CpuState) -> tuple[np.ndarray, np.ndarray]:
-    """Positions [B, N, 3] and wxyz quaternions [B, N, 4] of all slots."""
-    return state.qpos[:, self._obj_qpos[:, :3]], state.qpos[:, self._obj_qpos[:, 3:]]
+    """Centres of mass [B, N, 3] and wxyz quaternions [B, N, 4] of all slots."""
+    quat = state.qpos[:, self._obj_qpos[:, 3:]]
+    return world_lib.centre_of_mass(state.qpos[:, self._obj_qpos[:, :3]], quat,
+                                    self.world.com_offset), quat
 
   def geom_poses(self, state: CpuState) -> tuple[np.ndarray, np.ndarray]:
     """geom_xpos [B, ngeom, 3] and geom_xmat [B, ngeom, 3, 3], for the JAX renderer."""

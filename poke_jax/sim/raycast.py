@@ -198,10 +198,17 @@ def cast(geoms: GeomSet, geom_xpos: jax.Array, geom_xmat: jax.Array, origins: ja
       params = jnp.asarray(geoms.size[gtype])
       fn = _INTERSECT[gtype]
     t, n_local = jax.vmap(fn, in_axes=(0, 1, 1), out_axes=(1, 1))(params, o_local, d_local)
-    k = jnp.argmin(t, -1)                                            # [R]
-    t_k = jnp.take_along_axis(t, k[:, None], -1)[:, 0]
-    n_k = jnp.take_along_axis(n_local, k[:, None, None], 1)[:, 0]
-    n_world = jnp.einsum('rij,rj->ri', xmat[k], n_k)
+    if len(ids) == 1:
+      # No gather for a lone geom: with a constant normal (the floor plane) XLA would
+      # constant-fold one of [batch x rays] floats into the program.
+      k = jnp.zeros(t.shape[:1], jnp.int32)
+      t_k, n_k = t[:, 0], n_local[:, 0]
+      n_world = n_k @ xmat[0].T
+    else:
+      k = jnp.argmin(t, -1)                                          # [R]
+      t_k = jnp.take_along_axis(t, k[:, None], -1)[:, 0]
+      n_k = jnp.take_along_axis(n_local, k[:, None, None], 1)[:, 0]
+      n_world = jnp.einsum('rij,rj->ri', xmat[k], n_k)
     better = t_k < best_t
     best_t = jnp.where(better, t_k, best_t)
     best_g = jnp.where(better, jnp.asarray(ids, jnp.int32)[k], best_g)

@@ -58,6 +58,14 @@ def finger_targets(sim: ml_collections.ConfigDict, p1: jax.Array, p2: jax.Array)
   return jnp.concatenate([xy, z[:, None]], -1)
 
 
+def centre_of_mass(origin, quat, offset, xp=np):
+  """World positions [..., 3] of body-frame points `offset` [..., 3] of bodies at `origin`
+  turned by wxyz `quat` (numpy or, with `xp=jnp`, JAX arrays)."""
+  w, v = quat[..., :1], quat[..., 1:]
+  t = 2 * xp.cross(v, offset)
+  return origin + offset + w * t + xp.cross(v, t)
+
+
 def yaw_from_quat(quat: jax.Array) -> jax.Array:
   """Heading (rotation about world z) of [..., 4] wxyz quaternions."""
   w, x, y, z = (quat[..., i] for i in range(4))
@@ -102,6 +110,9 @@ class PokeWorld:
     self.finger_qpos = m.jnt_qposadr[[m.joint(f'finger_{a}').id for a in 'xyz']]
     self.finger_dof = m.jnt_dofadr[[m.joint(f'finger_{a}').id for a in 'xyz']]
     self.object_mass = m.body_subtreemass[self.body_ids].astype(np.float32)
+    # The centre of mass in the body frame: object positions are these points, which a
+    # rolling ball's body origin (on its surface) is not.
+    self.com_offset = m.body_ipos[self.body_ids].astype(np.float32)
     geom_object = np.full(m.ngeom, -1, np.int32)
     radius = np.zeros(self.num_slots, np.float32)
     for i, b in enumerate(self.body_ids):
@@ -120,10 +131,11 @@ class PokeWorld:
   # ---- state helpers -------------------------------------------------------------------
 
   def object_pose(self, state: State) -> tuple[jax.Array, jax.Array]:
-    """Positions [N, 3] (footprint centres) and wxyz quaternions [N, 4] of all slots."""
+    """Centres of mass [N, 3] and wxyz quaternions [N, 4] of all slots."""
     qpos = state.data.qpos
     idx = self.qpos_adr[:, None]
-    return qpos[idx + np.arange(3)], qpos[idx + 3 + np.arange(4)]
+    return centre_of_mass(qpos[idx + np.arange(3)], qpos[idx + 3 + np.arange(4)],
+                          self.com_offset, jnp), qpos[idx + 3 + np.arange(4)]
 
   def _pin(self, data: mjx.Data, mask: jax.Array, finger_xyz: jax.Array) -> mjx.Data:
     """Puts the finger at `finger_xyz` at rest and holds parked objects at their spots."""
