@@ -48,21 +48,28 @@ def test_finger_is_out_of_view_after_poke(world, fns, scenes):
   finger_geoms = [g for g in range(world.mj_model.ngeom)
                   if world.mj_model.geom_bodyid[g] == world.mj_model.body('finger').id]
   assert finger_geoms
-  ids = np.asarray(fns['render'](scenes).geom_id)
-  assert not np.isin(ids, finger_geoms).any()
+  frame = fns['render'](scenes)
+  assert not np.isin(np.asarray(frame.geom_id), finger_geoms).any()
+  # So datasets render without it: the same images, up to float rounding.
+  scene = jax.jit(jax.vmap(world.scene_renderer))(scenes.data.geom_xpos, scenes.data.geom_xmat)
+  np.testing.assert_array_equal(scene.geom_id, frame.geom_id)
+  assert np.abs(np.asarray(scene.rgb, int) - np.asarray(frame.rgb, int)).max() <= 1
 
 
 def test_randomization_off_is_identity_and_on_changes_image(world, scenes):
   one = jax.tree_util.tree_map(lambda x: x[0], scenes)
-  params = world.randomized_render_params(jax.random.key(0))
+  assert world.randomized_render_params(jax.random.key(0)) is None   # Off: the defaults.
   default = world.render_params()
-  for a, b in zip(jax.tree_util.tree_leaves(params), jax.tree_util.tree_leaves(default)):
-    np.testing.assert_allclose(a, b, atol=1e-7)
+  render = jax.jit(world.render)
+  # The defaults' fast path (static scenery cast once) draws what explicit defaults do.
+  fast, full = render(one), render(one, default)
+  np.testing.assert_array_equal(fast.geom_id, full.geom_id)
+  np.testing.assert_allclose(fast.depth, full.depth, atol=1e-6)
+  assert np.abs(np.asarray(fast.rgb, int) - np.asarray(full.rgb, int)).max() <= 1
   config = render_lib.RandomizationConfig(light_angle=0.3, light_gain=0.3, color=0.2,
                                           camera_pos=0.01, camera_angle=0.02)
   jittered = render_lib.randomize_params(default, jax.random.key(0), config)
-  render = jax.jit(world.render)
-  base, changed = render(one, default), render(one, jittered)
+  base, changed = full, render(one, jittered)
   assert np.mean(np.asarray(base.rgb) != np.asarray(changed.rgb)) > 0.2
 
 

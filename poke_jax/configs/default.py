@@ -77,6 +77,7 @@ def model_config() -> ml_collections.ConfigDict:
       inverse_hidden=512,
       forward_hidden=1024,
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
+      dropout=0.0,                  # On the inverse model's hidden units, in training.
       dtype='float32',              # Compute dtype (parameters stay float32).
   ))
 
@@ -90,6 +91,7 @@ def train_config() -> ml_collections.ConfigDict:
       warmup_steps=100,
       schedule='cosine',            # 'cosine' or 'constant' (after warmup).
       grad_clip=1.0,
+      weight_decay=0.0,             # AdamW's decoupled decay on kernels (0: Adam).
       log_every=50,
       eval_every=500,
       eval_batch_size=64,

@@ -136,8 +136,9 @@ class Collector:
     def render_one(xpos, xmat, episode_key, image_key):
       # Domain randomization (off by default) is drawn once per episode, so that both
       # images of a pair share camera and light; sensor noise is drawn per image.
+      # The finger is parked out of view in every dataset image: render without it.
       params = world.randomized_render_params(jax.random.fold_in(episode_key, -1 % 2**31))
-      return world.renderer(xpos, xmat, params, image_key)
+      return world.scene_renderer(xpos, xmat, params, image_key)
 
     render = jax.vmap(render_one)
 

@@ -32,7 +32,7 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
     batch: dataset features (`image_before`, `image_after`, `location_bin`, `angle_bin`,
       `length_bin`, `poke`), batched.
     config: the full config (model.fwd_weight, data bins, sim ranges).
-    rng: the step's key, for stochastic layers (the default model has none).
+    rng: the step's key, for dropout (`model.dropout`); None evaluates (no dropout).
 
   Returns:
     (loss, metrics) with per-head cross-entropies, top-1 accuracies and the forward L1.
@@ -44,7 +44,8 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
   u = normalize_poke(batch['poke'], config) * executed[:, None]
   x_t, x_next, x_pred, (loc, ang, length) = model.apply(
       {'params': params}, batch['image_before'], batch['image_after'], batch['location_bin'],
-      batch['angle_bin'], u, rngs={} if rng is None else {'dropout': rng})
+      batch['angle_bin'], u, train=rng is not None,
+      rngs={} if rng is None else {'dropout': rng})
   weight = executed.astype(jnp.float32)
   count = jnp.maximum(weight.sum(), 1.0)
 

@@ -59,9 +59,11 @@ class InverseModel(nn.Module):
   num_lengths: int = 11
   hidden: int = 512
   dtype: jnp.dtype = jnp.float32
+  dropout: float = 0.0      # On the trunk's hidden units, in training only.
 
   def setup(self):
     self.trunk = [nn.Dense(self.hidden, dtype=self.dtype), nn.Dense(self.hidden, dtype=self.dtype)]
+    self.drop = nn.Dropout(self.dropout)
     self.location_head = nn.Dense(self.num_locations, dtype=self.dtype)
     self.angle_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
                        nn.Dense(self.num_angles, dtype=self.dtype)]
@@ -71,10 +73,10 @@ class InverseModel(nn.Module):
   def _mlp(self, layers, x):
     return layers[1](nn.relu(layers[0](x)))
 
-  def hidden_state(self, x_t, x_next):
+  def hidden_state(self, x_t, x_next, train: bool = False):
     h = jnp.concatenate([x_t, x_next], -1)
     for layer in self.trunk:
-      h = nn.relu(layer(h))
+      h = self.drop(nn.relu(layer(h)), deterministic=not train or self.dropout == 0)
     return h
 
   def location_logits(self, h):
@@ -89,9 +91,9 @@ class InverseModel(nn.Module):
                               jax.nn.one_hot(angle, self.num_angles, dtype=h.dtype)], -1)
     return self._mlp(self.length_head, jnp.concatenate([h, onehot], -1))
 
-  def __call__(self, x_t, x_next, location, angle):
+  def __call__(self, x_t, x_next, location, angle, train: bool = False):
     """Teacher-forced logits given the true location and angle bins [B]."""
-    h = self.hidden_state(x_t, x_next)
+    h = self.hidden_state(x_t, x_next, train)
     return (self.location_logits(h), self.angle_logits(h, location),
             self.length_logits(h, location, angle))
 
@@ -121,7 +123,7 @@ class PokeModel(nn.Module):
                            tuple(c.encoder.pools), c.feature_dim, dtype)
     d = self.config.data
     self.inverse = InverseModel(d.location_grid ** 2, d.angle_bins, d.length_bins + 1,
-                                c.inverse_hidden, dtype)
+                                c.inverse_hidden, dtype, c.get('dropout', 0.0))
     self.forward_model = ForwardModel(c.forward_hidden, dtype)
 
   def encode_pair(self, before, after):
@@ -129,10 +131,11 @@ class PokeModel(nn.Module):
     x = self.encoder(jnp.concatenate([before, after], 0))
     return jnp.split(x, 2, axis=0)
 
-  def __call__(self, before, after, location, angle, u):
-    """Returns (features x_t, x_t+1, predicted x_t+1, (location, angle, length) logits)."""
+  def __call__(self, before, after, location, angle, u, train: bool = False):
+    """Returns (features x_t, x_t+1, predicted x_t+1, (location, angle, length) logits);
+    `train` turns dropout on (`model.dropout`; it needs a 'dropout' rng)."""
     x_t, x_next = self.encode_pair(before, after)
-    logits = self.inverse(x_t, x_next, location, angle)
+    logits = self.inverse(x_t, x_next, location, angle, train)
     return x_t, x_next, self.forward_model(x_t, u), logits
 
   def decode(self, before, goal, key=None, temperature: float = 1.0):

@@ -150,18 +150,25 @@ def _box(size, o, d):
   return jnp.where(hit, t, INF), n
 
 
+def dot3(a, b):
+  """Sum over the last axis (size 3) of a * b, broadcast: elementwise products, which XLA
+  fuses, run several times faster on CPU than matrix products with a contraction of 3."""
+  return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
 def _mesh(planes, o, d):
   normal, offset = planes[:, :3], planes[:, 3]
-  num = offset[None] - o @ normal.T        # [R, F] >= 0 where the origin is inside a face plane.
-  den = d @ normal.T                       # [R, F]
+  num = offset[None] - dot3(o[:, None], normal[None])   # [R, F] >= 0 inside a face plane.
+  den = dot3(d[:, None], normal[None])                   # [R, F]
   den_safe = jnp.where(jnp.abs(den) > 1e-12, den, 1e-12)
   t = num / den_safe
   entering = den < -1e-12
   leaving = den > 1e-12
-  t_enter = jnp.max(jnp.where(entering, t, -INF), -1)
+  t_entering = jnp.where(entering, t, -INF)
+  t_enter = jnp.max(t_entering, -1)
   t_leave = jnp.min(jnp.where(leaving, t, INF), -1)
   parallel_out = jnp.any((jnp.abs(den) <= 1e-12) & (num < 0), -1)
-  face = jnp.argmax(jnp.where(entering, t, -INF), -1)
+  face = jnp.argmax(t_entering, -1)
   hit = (t_enter <= t_leave) & (t_enter >= 0) & ~parallel_out
   return jnp.where(hit, t_enter, INF), normal[face]
 
@@ -170,8 +177,8 @@ _INTERSECT = {_PLANE: _plane, _SPHERE: _sphere, _CAPSULE: _capsule, _BOX: _box}
 
 
 def cast(geoms: GeomSet, geom_xpos: jax.Array, geom_xmat: jax.Array, origins: jax.Array,
-         dirs: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
-  """Nearest hit of each ray.
+         dirs: jax.Array, nearest: tuple | None = None) -> tuple[jax.Array, jax.Array, jax.Array]:
+  """Nearest hit of each ray (nearer than `nearest`, hits found before, if given).
 
   Args:
     geoms: static geom set (`make_geom_set`).
@@ -184,13 +191,18 @@ def cast(geoms: GeomSet, geom_xpos: jax.Array, geom_xmat: jax.Array, origins: ja
     dist [R] (inf where nothing is hit), geom [R] int32 (-1 where nothing is hit) and
     normal [R, 3] in world coordinates, facing the ray.
   """
-  best_t = jnp.full(origins.shape[:1], INF)
-  best_g = jnp.full(origins.shape[:1], -1, jnp.int32)
-  best_n = jnp.zeros_like(origins)
+  if nearest is None:
+    best_t = jnp.full(origins.shape[:1], INF)
+    best_g = jnp.full(origins.shape[:1], -1, jnp.int32)
+    best_n = jnp.zeros_like(origins)
+  else:
+    best_t, best_g, best_n = (jnp.asarray(x) for x in nearest)
   for gtype, ids in geoms.ids.items():
     xpos, xmat = geom_xpos[ids], geom_xmat[ids]                     # [n, 3], [n, 3, 3]
-    o_local = jnp.einsum('nji,rnj->rni', xmat, origins[:, None] - xpos[None])
-    d_local = jnp.einsum('nji,rj->rni', xmat, dirs)
+    # Into each geom's frame: x_local[i] = sum_j xmat[j, i] x[j].
+    to_local = lambda v: dot3(v[..., None, :], jnp.swapaxes(xmat, -1, -2)[None])
+    o_local = to_local(origins[:, None] - xpos[None])               # [R, n, 3]
+    d_local = to_local(dirs[:, None])
     if gtype == _MESH:
       params = jnp.asarray(geoms.mesh_planes)
       fn = _mesh
@@ -203,12 +215,12 @@ def cast(geoms: GeomSet, geom_xpos: jax.Array, geom_xmat: jax.Array, origins: ja
       # constant-fold one of [batch x rays] floats into the program.
       k = jnp.zeros(t.shape[:1], jnp.int32)
       t_k, n_k = t[:, 0], n_local[:, 0]
-      n_world = n_k @ xmat[0].T
+      n_world = dot3(xmat[0][None], n_k[:, None])
     else:
       k = jnp.argmin(t, -1)                                          # [R]
       t_k = jnp.take_along_axis(t, k[:, None], -1)[:, 0]
       n_k = jnp.take_along_axis(n_local, k[:, None, None], 1)[:, 0]
-      n_world = jnp.einsum('rij,rj->ri', xmat[k], n_k)
+      n_world = dot3(xmat[k], n_k[:, None])
     better = t_k < best_t
     best_t = jnp.where(better, t_k, best_t)
     best_g = jnp.where(better, jnp.asarray(ids, jnp.int32)[k], best_g)

@@ -140,6 +140,19 @@ class Renderer:
     self._textures = np.stack([cv2.resize(i, (size, size)) for i in images])
     self._geom_object = (np.full(m.ngeom, -1, np.int32) if geom_object is None
                          else np.asarray(geom_object, np.int32))
+    # Fast path for the default camera and light (`params=None`): the world body's geoms
+    # never move, so their primary hits are cast once here; shadow rays skip the planes
+    # that face the light (one-sided, they cannot stop a ray leaving them).
+    static = m.geom_bodyid[self.geom_ids] == 0
+    self._moving = raycast.make_geom_set(m, self.geom_ids[~static])
+    origins, dirs = self.pixel_rays(self.default_params())
+    self._static_hits = jax.tree_util.tree_map(np.asarray, raycast.cast(
+        raycast.make_geom_set(m, self.geom_ids[static]), d.geom_xpos,
+        d.geom_xmat.reshape(-1, 3, 3), origins, dirs))
+    plane_normal = d.geom_xmat.reshape(-1, 3, 3)[:, :, 2]
+    blind = (m.geom_type[self.geom_ids] == mujoco.mjtGeom.mjGEOM_PLANE) & (
+        plane_normal[self.geom_ids] @ -self._light_dir >= 0)
+    self._shadow_casters = raycast.make_geom_set(m, self.geom_ids[~blind])
 
   def default_params(self) -> RenderParams:
     return RenderParams(cam_pos=jnp.asarray(self._cam_pos, jnp.float32),
@@ -199,17 +212,24 @@ class Renderer:
 
   def __call__(self, geom_xpos: jax.Array, geom_xmat: jax.Array,
                params: RenderParams | None = None, key: jax.Array | None = None) -> Frame:
-    """Renders geoms at the given world poses ([ngeom, 3], [ngeom, 3, 3])."""
-    params = self.default_params() if params is None else params
+    """Renders geoms at the given world poses ([ngeom, 3], [ngeom, 3, 3]); `params=None`
+    is the default camera and light, on a faster path (same image up to float rounding)."""
+    fast = params is None
+    params = self.default_params() if fast else params
     origins, dirs = self.pixel_rays(params)
-    t, geom, normal = raycast.cast(self.geoms, geom_xpos, geom_xmat, origins, dirs)
+    if fast:
+      t, geom, normal = raycast.cast(self._moving, geom_xpos, geom_xmat, origins, dirs,
+                                     nearest=self._static_hits)
+    else:
+      t, geom, normal = raycast.cast(self.geoms, geom_xpos, geom_xmat, origins, dirs)
     hit = geom >= 0
     t_safe = jnp.where(hit, t, 0.0)
     point = origins + t_safe[:, None] * dirs
     to_light = -params.light_dir / jnp.linalg.norm(params.light_dir)
-    lambert = jnp.maximum(normal @ to_light, 0.0)
+    lambert = jnp.maximum(raycast.dot3(normal, to_light), 0.0)
     if self.shadows:
-      shadow_t, _, _ = raycast.cast(self.geoms, geom_xpos, geom_xmat, point + 1e-3 * normal,
+      casters = self._shadow_casters if fast else self.geoms
+      shadow_t, _, _ = raycast.cast(casters, geom_xpos, geom_xmat, point + 1e-3 * normal,
                                     jnp.broadcast_to(to_light, dirs.shape))
       lambert = jnp.where(jnp.isinf(shadow_t), lambert, 0.0)
     half = to_light[None] - dirs

@@ -123,9 +123,12 @@ class PokeWorld:
     self.object_radius = radius
     self.geom_object = geom_object
     self.park_qpos = np.stack([scene.park_position(i) for i in range(self.num_slots)])
-    self.renderer = render_lib.Renderer(m, render.camera, render.height, render.width,
-                                        shadows=render.shadows, noise_std=render.noise_std,
-                                        geom_object=geom_object)
+    make_renderer = lambda groups: render_lib.Renderer(
+        m, render.camera, render.height, render.width, groups=groups,
+        shadows=render.shadows, noise_std=render.noise_std, geom_object=geom_object)
+    self.renderer = make_renderer((0, 1, 4))
+    # Without the finger (group 4): for images at rest, where it is parked out of view.
+    self.scene_renderer = make_renderer((0, 1))
     self.randomization = render_lib.RandomizationConfig(**render.randomization.to_dict())
 
   # ---- state helpers -------------------------------------------------------------------
@@ -260,8 +263,11 @@ class PokeWorld:
   def render_params(self) -> render_lib.RenderParams:
     return self.renderer.default_params()
 
-  def randomized_render_params(self, key: jax.Array) -> render_lib.RenderParams:
-    """Domain-randomized render parameters (identity unless `render.randomization` is set)."""
+  def randomized_render_params(self, key: jax.Array) -> render_lib.RenderParams | None:
+    """Domain-randomized render parameters; None (the renderer's defaults, on its fast
+    path) unless `render.randomization` is set."""
+    if self.randomization == render_lib.RandomizationConfig():
+      return None
     return render_lib.randomize_params(self.render_params(), key, self.randomization)
 
   def render(self, state: State, params: render_lib.RenderParams | None = None,

@@ -58,7 +58,13 @@ def make_optimizer(config: ml_collections.ConfigDict) -> optax.GradientTransform
     lr = optax.linear_schedule(0.0, t.learning_rate, max(t.warmup_steps, 1))
   else:
     raise ValueError(f'unknown train.schedule {t.schedule!r}: choose cosine or constant')
-  return optax.chain(optax.clip_by_global_norm(t.grad_clip), optax.adam(lr))
+  if t.get('weight_decay', 0.0) > 0:
+    # Decoupled weight decay on kernels only (not biases), as AdamW is usually run.
+    kernels = lambda params: jax.tree_util.tree_map(lambda p: p.ndim > 1, params)
+    adam = optax.adamw(lr, weight_decay=t.weight_decay, mask=kernels)
+  else:
+    adam = optax.adam(lr)
+  return optax.chain(optax.clip_by_global_norm(t.grad_clip), adam)
 
 
 def dummy_batch(config, batch_size: int = 2) -> dict[str, jax.Array]:
