@@ -45,11 +45,9 @@ for part in "$@"; do
         python3 -c "import json; t=open('/tmp/run_$name.log').read(); s=json.JSONDecoder().raw_decode(t[t.index('{\n  \"step\"'):])[0]; v=s['validation']; print('$name', ' '.join(f'{k}={v[k]:.4f}' for k in ('location_acc','angle_acc','length_acc','loss')))" || tail -3 /tmp/run_$name.log
       }
       run base
-      run drop3 --config.model.dropout=0.3
       run drop5 --config.model.dropout=0.5
-      run wd05 --config.train.weight_decay=0.05
-      run drop5_1000 --config.model.dropout=0.5 --config.train.num_steps=1000
-      run drop3_wd05 --config.model.dropout=0.3 --config.train.weight_decay=0.05;;
+      run drop3_wd05 --config.model.dropout=0.3 --config.train.weight_decay=0.05
+      run drop5_1000 --config.model.dropout=0.5 --config.train.num_steps=1000;;
     generate) python3 -m poke_jax.experiments.generate --workdir /tmp/gen --config.data.backend=mjx \
         --config.data.num_pokes=100000 --config.data.batch_size=8192 2>&1 | tail -2 | filter;;
   esac

@@ -161,12 +161,15 @@ class Collector:
     ids = np.where(present, self.library_ids[order], -1).astype(np.int32)
     return ids, present, take(pos).astype(np.float32), take(quat).astype(np.float32)
 
-  def episodes(self, episode_ids: np.ndarray) -> Iterator[dict[str, np.ndarray]]:
-    """Runs episodes `episode_ids` [B] as one batch; yields one example per (episode, step)."""
+  def episodes(self, episode_ids: np.ndarray,
+               pad_to: int = 0) -> Iterator[dict[str, np.ndarray]]:
+    """Runs episodes `episode_ids` [B] as one batch (at least `pad_to` worlds, so that
+    batches share one compiled shape); yields one example per (episode, step)."""
     cfg = self.config
     real = len(episode_ids)
     # Padding with repeats of the last episode, dropped below, fills every device.
-    pad = -real % self.backend.batch_multiple
+    size = max(real, pad_to)
+    pad = size - real + (-size % self.backend.batch_multiple)
     episode_ids = np.concatenate([episode_ids, np.repeat(episode_ids[-1:], pad)])
     base = jax.random.key(cfg.seed)
     ep_keys = jax.vmap(lambda e: jax.random.fold_in(base, e))(jnp.asarray(episode_ids))

@@ -147,14 +147,33 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
 
   def _split_generators(self, dl_manager):
     del dl_manager
-    return {name: self._generate_examples(name, ids)
-            for name, ids in episode_splits(self._poke_config).items() if len(ids)}
+    splits = {name: ids for name, ids in episode_splits(self._poke_config).items() if len(ids)}
+    self._pending = {name: [] for name in splits}
+    self._simulated = False
+    return {name: self._generate_examples(name, splits) for name in splits}
 
-  def _generate_examples(self, split, episode_ids):
+  def _generate_examples(self, split, splits):
+    """Split `split`'s examples. The first split's generator simulates every split, pool
+    by pool, in batches of one size per pool (so each jitted function compiles once per
+    pool, not once per split and remainder); the other splits' examples (the held-out
+    ones, as train comes first) wait in memory for their generators."""
+    if not self._simulated:
+      self._simulated = True
+      for name, key, ex in self._simulate(splits):
+        if name == split:
+          yield key, ex
+        else:
+          self._pending[name].append((key, ex))
+    pending, self._pending[split] = self._pending[split], []
+    yield from pending
+
+  def _simulate(self, splits):
     cfg = self._poke_config
     pools = world_lib.num_pools(cfg.sim)
+    split_of = {int(e): name for name, ids in splits.items() for e in ids}
+    episode_ids = np.sort(np.fromiter(split_of, np.int64))
     bar = tqdm.tqdm(total=len(episode_ids) * cfg.data.pokes_per_episode,
-                    desc=f'simulating {split} ({self._backend})', unit='pair')
+                    desc=f'simulating ({self._backend})', unit='pair')
     for pool in range(pools):
       ids = episode_ids[episode_ids % pools == pool]
       if not len(ids):
@@ -162,11 +181,12 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
       if pool not in self._collectors:
         self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
       collector = self._collectors[pool]
-      for start in range(0, len(ids), cfg.data.batch_size):
-        for ex in collector.episodes(ids[start:start + cfg.data.batch_size]):
+      size = math.ceil(len(ids) / math.ceil(len(ids) / cfg.data.batch_size))
+      for start in range(0, len(ids), size):
+        for ex in collector.episodes(ids[start:start + size], pad_to=size):
           self.stats.add(ex)
           bar.update()
-          yield f'{ex["episode_id"]}_{ex["step"]}', ex
+          yield split_of[int(ex['episode_id'])], f'{ex["episode_id"]}_{ex["step"]}', ex
     bar.close()
 
 
