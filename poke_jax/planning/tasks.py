@@ -96,14 +96,18 @@ def _geom_points(m, g, arc: int = 64) -> np.ndarray:
   return local @ rot.reshape(3, 3).T + m.geom_pos[g]
 
 
+def _turn(o, a, b) -> float:
+  """z of the cross product (a - o) x (b - o) of 2-D points: > 0 for a left turn."""
+  return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
 def _convex_hull(points: np.ndarray) -> np.ndarray:
   """Counter-clockwise convex hull [H, 2] of 2-D points (Andrew's monotone chain)."""
   pts = sorted(set(map(tuple, np.round(points, 6))))
   def half(seq):
     out = []
     for p in seq:
-      while len(out) >= 2 and np.cross(np.subtract(out[-1], out[-2]),
-                                        np.subtract(p, out[-2])) <= 0:
+      while len(out) >= 2 and _turn(out[-2], out[-1], p) <= 0:
         out.pop()
       out.append(p)
     return out[:-1]
