@@ -115,8 +115,8 @@ def eval_config() -> ml_collections.ConfigDict:
       seed=0,
       success_distance=0.03,        # m: an episode succeeds if the object ends this close.
       oracle_stop=0.01,             # m: the oracle and blob planners stop this close.
-      # Fraction of the distance the oracle's push aims for (on the default world 0.95
-      # scored best of 0.8, 0.95, 1.1, 1.25 on seed-1 near and far tasks; see README).
+      # Fraction of the distance the oracle's push (slide-on included) aims for: short
+      # of the goal, as a repeated push mends an undershoot better than an overshoot.
       oracle_gain=0.8,
       blob_stop=0.01,
       forward_search=dict(num_samples=48, num_uniform=16, temperature=1.0),

@@ -163,7 +163,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     del params, key
     pos, quat = world.object_pose(obs.state)
     xy, goal = pos[obs.target, :2], obs.goal_pos[:2]
-    # Where the finger, pushing along u through the object's origin, first touches it.
+    # Where the finger, pushing along u through the centre of mass, first touches it.
     u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
     yaw = world_lib.yaw_from_quat(quat[obs.target])
     contact = tasks_lib.first_touch(outline[obs.target], yaw, u, FINGER_RADIUS) - FINGER_RADIUS

@@ -70,21 +70,19 @@ def _geom_points(m, g, arc: int = 64) -> np.ndarray:
   size = m.geom_size[g]
   ring = np.linspace(0, 2 * np.pi, arc, endpoint=False)
   circle = np.stack([np.cos(ring), np.sin(ring), 0 * ring], -1)
+  shell = np.concatenate([circle, np.roll(circle, 1, -1), np.roll(circle, 2, -1)])  # Unit sphere.
   kind, geom = int(m.geom_type[g]), mujoco.mjtGeom
   if kind == geom.mjGEOM_BOX:
     local = np.array(np.meshgrid(*[[-1, 1]] * 3)).reshape(3, -1).T * size
   elif kind == geom.mjGEOM_SPHERE:
-    local = size[0] * np.concatenate([circle, np.roll(circle, 1, -1), np.roll(circle, 2, -1)])
+    local = size[0] * shell
   elif kind in (geom.mjGEOM_CAPSULE, geom.mjGEOM_CYLINDER):
     # Capsule: spheres at both ends of the axis; cylinder: its two cap circles.
     ends = np.array([[0, 0, -size[1]], [0, 0, size[1]]])
-    if kind == geom.mjGEOM_CAPSULE:
-      ball = size[0] * np.concatenate([circle, np.roll(circle, 1, -1), np.roll(circle, 2, -1)])
-    else:
-      ball = size[0] * circle
+    ball = size[0] * (shell if kind == geom.mjGEOM_CAPSULE else circle)
     local = (ends[:, None] + ball[None]).reshape(-1, 3)
   elif kind == geom.mjGEOM_ELLIPSOID:
-    local = np.concatenate([circle, np.roll(circle, 1, -1), np.roll(circle, 2, -1)]) * size
+    local = shell * size
   elif kind == geom.mjGEOM_MESH:
     mesh = m.geom_dataid[g]
     start = m.mesh_vertadr[mesh]

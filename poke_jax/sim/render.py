@@ -146,10 +146,10 @@ class Renderer:
     static = m.geom_bodyid[self.geom_ids] == 0
     self._moving = raycast.make_geom_set(m, self.geom_ids[~static])
     origins, dirs = self.pixel_rays(self.default_params())
+    xmat = d.geom_xmat.reshape(-1, 3, 3)
     self._static_hits = jax.tree_util.tree_map(np.asarray, raycast.cast(
-        raycast.make_geom_set(m, self.geom_ids[static]), d.geom_xpos,
-        d.geom_xmat.reshape(-1, 3, 3), origins, dirs))
-    plane_normal = d.geom_xmat.reshape(-1, 3, 3)[:, :, 2]
+        raycast.make_geom_set(m, self.geom_ids[static]), d.geom_xpos, xmat, origins, dirs))
+    plane_normal = xmat[:, :, 2]
     blind = (m.geom_type[self.geom_ids] == mujoco.mjtGeom.mjGEOM_PLANE) & (
         plane_normal[self.geom_ids] @ -self._light_dir >= 0)
     self._shadow_casters = raycast.make_geom_set(m, self.geom_ids[~blind])

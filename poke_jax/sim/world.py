@@ -137,8 +137,8 @@ class PokeWorld:
     """Centres of mass [N, 3] and wxyz quaternions [N, 4] of all slots."""
     qpos = state.data.qpos
     idx = self.qpos_adr[:, None]
-    return centre_of_mass(qpos[idx + np.arange(3)], qpos[idx + 3 + np.arange(4)],
-                          self.com_offset, jnp), qpos[idx + 3 + np.arange(4)]
+    quat = qpos[idx + 3 + np.arange(4)]
+    return centre_of_mass(qpos[idx + np.arange(3)], quat, self.com_offset, jnp), quat
 
   def _pin(self, data: mjx.Data, mask: jax.Array, finger_xyz: jax.Array) -> mjx.Data:
     """Puts the finger at `finger_xyz` at rest and holds parked objects at their spots."""
