@@ -74,7 +74,11 @@ def model_config() -> ml_collections.ConfigDict:
       encoder=dict(features=(32, 64, 96, 96, 64), conv1_kernel=5, conv1_stride=2,
                    conv2_kernel=5, pools=(1, 2)),
       feature_dim=0,                # Projection of conv5 to x_t (0: flattened conv5).
+      keypoints=0,                  # k > 0: x_t also holds conv k's spatial soft-argmax.
       inverse_hidden=512,
+      # The angle and length heads also read both conv5 maps around the poke location
+      # (needs feature_dim=0): validation angle top-1 9.5% against 5.3-7.4% without.
+      local_heads=True,
       forward_hidden=1024,
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
       dropout=0.0,                  # On the inverse model's hidden units, in training.
@@ -86,12 +90,13 @@ def train_config() -> ml_collections.ConfigDict:
   return ml_collections.ConfigDict(dict(
       data_dir='',                  # '' is WORKDIR/data (generated there if missing).
       batch_size=64,
-      num_steps=1500,
+      num_steps=1000,               # The main job's ~6 minutes on 2 CPU cores.
       learning_rate=1e-3,
       warmup_steps=100,
       schedule='cosine',            # 'cosine' or 'constant' (after warmup).
       grad_clip=1.0,
       weight_decay=0.0,             # AdamW's decoupled decay on kernels (0: Adam).
+      augment='none',               # 'none' or 'mirror' (training/augment.py).
       log_every=50,
       eval_every=500,
       eval_batch_size=64,
@@ -121,9 +126,11 @@ def eval_config() -> ml_collections.ConfigDict:
       blob_stop=0.01,
       forward_search=dict(num_samples=48, num_uniform=16, temperature=1.0),
       filmstrips=2,                 # Episodes drawn per suite and planner.
-      # The short evaluation ending `python -m poke_jax.experiments.train` (0 episodes: none).
+      # An optional short evaluation ending `python -m poke_jax.experiments.train` (0
+      # episodes: none, the default: its XLA compiles alone take about 2 minutes on 2 CPU
+      # cores, and `evaluate` does it in full).
       after_training=dict(suites=('near', 'far'), planners=('greedy', 'blob'),
-                          num_episodes=8),
+                          num_episodes=0),
   ))
 
 
@@ -154,6 +161,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.data.no_poke_fraction = 0.1
     config.model.encoder.features = (8, 16, 16, 16, 16)
     config.model.feature_dim = 32
+    config.model.local_heads = False
     config.model.inverse_hidden = 64
     config.model.forward_hidden = 64
     config.train.batch_size = 8
@@ -176,6 +184,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
         features=(96, 256, 384, 384, 256), conv1_kernel=11, conv1_stride=4, conv2_kernel=5,
         pools=(1, 2, 5)))
     config.model.feature_dim = 0          # x_t is AlexNet's pool5 (6 x 6 x 256).
+    config.model.local_heads = False      # The paper's heads: angle given location by FC.
     config.model.inverse_hidden = 1024
     config.model.forward_hidden = 1024
     config.model.dtype = 'bfloat16'

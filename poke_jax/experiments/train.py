@@ -3,9 +3,10 @@
   python -m poke_jax.experiments.train [--workdir runs/default] [--config=...:VARIANT]
       [--config.model.fwd_weight=0]   # inverse-only model
 
-Resumes from the latest checkpoint in the workdir. A finished run ends with a short
-closed-loop evaluation (`eval.after_training`: greedy and blob on near and far tasks)
-written to WORKDIR/eval/after_training/.
+Resumes from the latest checkpoint in the workdir. With
+`--config.eval.after_training.num_episodes=N` (default 0) a finished run ends with a short
+closed-loop evaluation (greedy and blob on N near and N far tasks) written to
+WORKDIR/eval/after_training/; `poke_jax.experiments.evaluate` runs the full one.
 
 Several hosts (or processes): run the same command on each with `--distributed`, which
 calls `jax.distributed.initialize`; its settings come from `--coordinator_address`,

@@ -22,6 +22,7 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import ml_collections
+import numpy as np
 
 
 class Encoder(nn.Module):
@@ -32,6 +33,7 @@ class Encoder(nn.Module):
   conv2_kernel: int = 5
   pools: Sequence[int] = (1, 2, 5)  # Convolutions followed by 3x3/2 max-pooling, as AlexNet.
   feature_dim: int = 0          # 0: no projection; x_t is the flattened conv5 output.
+  keypoints: int = 0            # k > 0: append conv k's spatial soft-argmax (`keypoints`).
   dtype: jnp.dtype = jnp.float32
 
   @nn.compact
@@ -44,12 +46,33 @@ class Encoder(nn.Module):
       padding = 'VALID' if i == 0 else 'SAME'
       x = nn.relu(nn.Conv(f, (k, k), (s, s), padding=padding, dtype=self.dtype,
                           name=f'conv{i + 1}')(x))
+      if i + 1 == self.keypoints:
+        scale = self.param('keypoint_scale', nn.initializers.ones, (f,))
+        points = keypoints(x, scale).astype(self.dtype)
       if i + 1 in self.pools and min(x.shape[1:3]) >= 3:  # Tiny images skip late pools.
         x = nn.max_pool(x, (3, 3), (2, 2))
     x = x.reshape(x.shape[0], -1)
+    if self.keypoints:
+      x = jnp.concatenate([x, points], -1)
     if self.feature_dim:
       x = nn.relu(nn.Dense(self.feature_dim, dtype=self.dtype, name='project')(x))
     return x
+
+
+def keypoints(maps: jax.Array, scale: jax.Array) -> jax.Array:
+  """Spatial soft-argmax (Levine et al. 2016): [B, H, W, C] -> [B, 2C] expected (x, y)
+  in [-1, 1] of each channel under a softmax over positions, sharpened by `scale` [C].
+
+  Sub-cell precise coordinates of what each channel responds to: their change between the
+  two images is the motion the inverse model's angle head must read, which the 6 x 6
+  conv5 grid of the 64 x 64 model has cells of about 10 cm for.
+  """
+  b, h, w, c = maps.shape
+  logits = (maps.astype(jnp.float32) * scale).reshape(b, h * w, c)
+  weights = jax.nn.softmax(logits, axis=1)
+  ys, xs = jnp.meshgrid(jnp.linspace(-1, 1, h), jnp.linspace(-1, 1, w), indexing='ij')
+  grid = jnp.stack([xs.ravel(), ys.ravel()], -1)             # [H*W, 2]
+  return jnp.einsum('bpc,pk->bck', weights, grid).reshape(b, 2 * c)
 
 
 class InverseModel(nn.Module):
@@ -60,6 +83,11 @@ class InverseModel(nn.Module):
   hidden: int = 512
   dtype: jnp.dtype = jnp.float32
   dropout: float = 0.0      # On the trunk's hidden units, in training only.
+  # (H, W, C) of the feature map whose flattening leads x_t, and the location grid: the
+  # angle and length heads then also read both maps around the poke location (3 x 3
+  # cells), which `hidden_state` appends to the trunk's output. () turns this off.
+  local_map: Sequence[int] = ()
+  grid: int = 20
 
   def setup(self):
     self.trunk = [nn.Dense(self.hidden, dtype=self.dtype), nn.Dense(self.hidden, dtype=self.dtype)]
@@ -74,22 +102,43 @@ class InverseModel(nn.Module):
     return layers[1](nn.relu(layers[0](x)))
 
   def hidden_state(self, x_t, x_next, train: bool = False):
+    """The trunk's output [B, hidden] (followed, with `local_map`, by both flattened maps)."""
     h = jnp.concatenate([x_t, x_next], -1)
     for layer in self.trunk:
       h = self.drop(nn.relu(layer(h)), deterministic=not train or self.dropout == 0)
+    if self.local_map:
+      n = int(np.prod(self.local_map))
+      h = jnp.concatenate([h, x_t[:, :n].astype(h.dtype), x_next[:, :n].astype(h.dtype)], -1)
     return h
 
+  def _local(self, h, location):
+    """Both maps' 3 x 3 cells around each location bin's cell, flattened: [B, 18 C]."""
+    mh, mw, c = self.local_map
+    maps = h[:, self.hidden:].reshape(-1, 2, mh, mw, c)
+    row, col = jnp.divmod(location, self.grid)
+    offsets = jnp.arange(-1, 2)
+    rows = jnp.clip((row[:, None] * 2 + 1) * mh // (2 * self.grid) + offsets, 0, mh - 1)
+    cols = jnp.clip((col[:, None] * 2 + 1) * mw // (2 * self.grid) + offsets, 0, mw - 1)
+    window = jax.vmap(lambda m, r, k: m[:, r][:, :, k])(maps, rows, cols)
+    return window.reshape(window.shape[0], -1)
+
+  def _head_input(self, h, location, onehot):
+    parts = [h[:, :self.hidden] if self.local_map else h, onehot]
+    if self.local_map:
+      parts.append(self._local(h, location))
+    return jnp.concatenate(parts, -1)
+
   def location_logits(self, h):
-    return self.location_head(h)
+    return self.location_head(h[:, :self.hidden] if self.local_map else h)
 
   def angle_logits(self, h, location):
     onehot = jax.nn.one_hot(location, self.num_locations, dtype=h.dtype)
-    return self._mlp(self.angle_head, jnp.concatenate([h, onehot], -1))
+    return self._mlp(self.angle_head, self._head_input(h, location, onehot))
 
   def length_logits(self, h, location, angle):
     onehot = jnp.concatenate([jax.nn.one_hot(location, self.num_locations, dtype=h.dtype),
                               jax.nn.one_hot(angle, self.num_angles, dtype=h.dtype)], -1)
-    return self._mlp(self.length_head, jnp.concatenate([h, onehot], -1))
+    return self._mlp(self.length_head, self._head_input(h, location, onehot))
 
   def __call__(self, x_t, x_next, location, angle, train: bool = False):
     """Teacher-forced logits given the true location and angle bins [B]."""
@@ -111,6 +160,17 @@ class ForwardModel(nn.Module):
     return nn.Dense(x_t.shape[-1], dtype=self.dtype)(h)
 
 
+def feature_map_shape(config: ml_collections.ConfigDict) -> tuple[int, int, int]:
+  """(H, W, C) of the encoder's last feature map for the config's image size."""
+  e = config.model.encoder
+  h, w = config.render.height, config.render.width
+  h, w = (h - e.conv1_kernel) // e.conv1_stride + 1, (w - e.conv1_kernel) // e.conv1_stride + 1
+  for i in range(1, 6):   # As Encoder: 'SAME' convolutions, then 3x3/2 max-pools.
+    if i in e.pools and min(h, w) >= 3:
+      h, w = (h - 3) // 2 + 1, (w - 3) // 2 + 1
+  return h, w, e.features[-1]
+
+
 class PokeModel(nn.Module):
   """The joint model. `__call__` runs everything training needs in one pass."""
   config: ml_collections.ConfigDict
@@ -120,10 +180,16 @@ class PokeModel(nn.Module):
     dtype = jnp.dtype(c.dtype)
     self.encoder = Encoder(tuple(c.encoder.features), c.encoder.conv1_kernel,
                            c.encoder.conv1_stride, c.encoder.conv2_kernel,
-                           tuple(c.encoder.pools), c.feature_dim, dtype)
+                           tuple(c.encoder.pools), c.feature_dim, c.get('keypoints', 0),
+                           dtype)
     d = self.config.data
+    if c.get('local_heads') and c.feature_dim:
+      raise ValueError('model.local_heads needs model.feature_dim=0 (the heads read the '
+                       'flattened conv5 map that x_t then is)')
     self.inverse = InverseModel(d.location_grid ** 2, d.angle_bins, d.length_bins + 1,
-                                c.inverse_hidden, dtype, c.get('dropout', 0.0))
+                                c.inverse_hidden, dtype, c.get('dropout', 0.0),
+                                feature_map_shape(self.config) if c.get('local_heads') else (),
+                                d.location_grid)
     self.forward_model = ForwardModel(c.forward_hidden, dtype)
 
   def encode_pair(self, before, after):

@@ -38,6 +38,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 from poke_jax.data import dataset
 from poke_jax.models import losses
 from poke_jax.models import poke_model
+from poke_jax.training import augment
 from poke_jax.training import input_pipeline
 
 
@@ -90,6 +91,7 @@ def train_step(config, state: TrainState, batch: dict) -> tuple[TrainState, dict
   """One Adam step on the joint loss; pure, jitted by the caller with `state` donated."""
   model = poke_model.PokeModel(config)
   rng = jax.random.fold_in(state.rng, state.step)
+  batch = augment.apply(batch, jax.random.fold_in(rng, 1), config)
   grad_fn = jax.value_and_grad(lambda p: losses.joint_loss(p, model, batch, config, rng),
                                has_aux=True)
   (_, metrics), grads = grad_fn(state.params)
@@ -173,6 +175,12 @@ def validate(config, num_devices: int) -> None:
     raise ValueError(f'unknown train.data_on_device {t.data_on_device!r}: choose auto, '
                      f'device or host')
   make_optimizer(config)
+  if t.get('augment', 'none') not in augment.KINDS:
+    raise ValueError(f'unknown train.augment {t.augment!r}: choose '
+                     f'{" or ".join(augment.KINDS)}')
+  if config.model.get('local_heads') and config.model.feature_dim:
+    raise ValueError('model.local_heads needs model.feature_dim=0 (the heads read the '
+                     'flattened conv5 map that x_t then is)')
   if config.data.validation_fraction <= 0:
     raise ValueError('data.validation_fraction must be positive: training evaluates on '
                      'the validation split')

@@ -1,0 +1,94 @@
+"""Model options and augmentation: the mirror's geometry and labels, keypoints, local heads."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from poke_jax.configs import default
+from poke_jax.data import labels
+from poke_jax.models import poke_model
+from poke_jax.training import augment
+from poke_jax.training import trainer
+
+
+def test_mirrored_columns_see_the_mirrored_table(world):
+  """The premise of the mirror augmentation: pixel (r, c) and (r, W - 1 - c) look at table
+  points (x, y) and (-x, y)."""
+  origins, dirs = world.renderer.pixel_rays(world.renderer.default_params())
+  h, w = world.renderer.height, world.renderer.width
+  origins, dirs = np.asarray(origins).reshape(h, w, 3), np.asarray(dirs).reshape(h, w, 3)
+  hit = origins + (-origins[..., 2] / dirs[..., 2])[..., None] * dirs
+  np.testing.assert_allclose(hit[:, ::-1, 0], -hit[:, :, 0], atol=1e-5)
+  np.testing.assert_allclose(hit[:, ::-1, 1], hit[:, :, 1], atol=1e-5)
+
+
+def test_mirror_flips_images_and_relabels_consistently():
+  config = default.get_config('default')
+  bins = labels.Bins.from_config(config)
+  size = config.render.height
+  rng = np.random.default_rng(0)
+  n = 64
+  pixel = rng.uniform(0, size - 1, (n, 2)).astype(np.float32)
+  theta = rng.uniform(0, 2 * np.pi, n).astype(np.float32)
+  batch = dict(
+      image_before=rng.integers(0, 256, (n, size, size, 3), dtype=np.uint8),
+      image_after=rng.integers(0, 256, (n, size, size, 3), dtype=np.uint8),
+      location_bin=np.asarray(labels.location_bin(bins, pixel, size, size)),
+      angle_bin=np.asarray(labels.angle_bin(bins, theta)),
+      length_bin=rng.integers(0, bins.length_bins + 1, n).astype(np.int32),
+      poke=np.stack([rng.uniform(-0.3, 0.3, n), rng.uniform(-0.3, 0.3, n), theta,
+                     rng.uniform(0.04, 0.12, n)], -1).astype(np.float32))
+  out = jax.tree_util.tree_map(np.asarray, augment.mirror(batch, jax.random.key(0), config))
+  flipped = np.any(out['image_before'] != batch['image_before'], axis=(1, 2, 3))
+  assert 0 < flipped.sum() < n
+  f, k = flipped, ~flipped
+  for name in batch:
+    np.testing.assert_array_equal(out[name][k], batch[name][k])
+  np.testing.assert_array_equal(out['image_before'][f], batch['image_before'][f][:, :, ::-1])
+  np.testing.assert_array_equal(out['image_after'][f], batch['image_after'][f][:, :, ::-1])
+  mirrored_pixel = np.stack([pixel[:, 0], size - 1 - pixel[:, 1]], -1)
+  np.testing.assert_array_equal(out['location_bin'][f], np.asarray(
+      labels.location_bin(bins, mirrored_pixel, size, size))[f])
+  np.testing.assert_array_equal(out['angle_bin'][f], np.asarray(
+      labels.angle_bin(bins, np.pi - theta))[f])
+  np.testing.assert_allclose(out['poke'][f][:, 0], -batch['poke'][f][:, 0])
+  np.testing.assert_array_equal(out['length_bin'], batch['length_bin'])
+
+
+def test_keypoints_find_a_peak():
+  maps = np.zeros((1, 5, 7, 2), np.float32)
+  maps[0, 1, 6, 0] = 50.0     # Row 1 of 5 (y = -0.5), column 6 of 7 (x = 1).
+  maps[0, 4, 0, 1] = 50.0     # y = 1, x = -1.
+  points = np.asarray(poke_model.keypoints(jnp.asarray(maps), jnp.ones(2)))
+  np.testing.assert_allclose(points[0], [1.0, -0.5, -1.0, 1.0], atol=1e-3)
+
+
+def test_local_heads_read_the_cells_around_the_location():
+  inverse = poke_model.InverseModel(local_map=(6, 6, 2), hidden=1, grid=20)
+  maps = jnp.arange(144.0)[None]     # Two 6 x 6 x 2 maps, flattened after one trunk unit.
+  h = jnp.concatenate([jnp.zeros((1, 1)), maps], -1)
+  window = np.asarray(inverse._local(h, jnp.array([10 * 20 + 10]))).reshape(2, 3, 3, 2)
+  # Bin (10, 10) of 20 x 20 lies in cell (3, 3) of 6 x 6: rows and columns 2..4.
+  expected = np.arange(144.0).reshape(2, 6, 6, 2)[:, 2:5, 2:5]
+  np.testing.assert_array_equal(window, expected)
+  corner = np.asarray(inverse._local(h, jnp.array([19]))).reshape(2, 3, 3, 2)
+  np.testing.assert_array_equal(corner[0, 0, :, 0], [8.0, 10.0, 10.0])   # Clamped at edges.
+
+
+def test_model_options_train_and_decode():
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.model.feature_dim = 0
+    config.model.local_heads = True
+    config.model.keypoints = 2
+    config.train.augment = 'mirror'
+  state = trainer.create_train_state(config, jax.random.PRNGKey(0))
+  batch = trainer.dummy_batch(config, 4)
+  state, metrics = jax.jit(lambda s, b: trainer.train_step(config, s, b))(state, batch)
+  assert np.isfinite(float(metrics['loss']))
+  model = poke_model.PokeModel(config)
+  (loc, ang, length), probs = model.apply({'params': state.params}, batch['image_before'],
+                                          batch['image_after'],
+                                          method=poke_model.PokeModel.decode)
+  assert loc.shape == ang.shape == length.shape == (4,)
+  np.testing.assert_allclose(np.asarray(probs[1]).sum(-1), 1.0, rtol=1e-5)
