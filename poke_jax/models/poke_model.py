@@ -10,6 +10,10 @@ order: location (grid^2 classes), angle given location, length (length_bins + 1,
 being 'no poke') given location and angle. The conditioning bins come from the labels
 (teacher forcing) in training, and from the model's own decoding at inference.
 
+With `model.local_heads` (the default config) the angle and length heads also read both
+images' conv5 maps in a 3 x 3 window of cells around the location; `hidden_state` carries
+the maps after the trunk's output, so callers pass `h` along as before.
+
 Forward model: [x_t, u_t], u_t the real-valued poke (normalized), through dense layers to
 a prediction of x_t+1.
 """
@@ -160,6 +164,13 @@ class ForwardModel(nn.Module):
     return nn.Dense(x_t.shape[-1], dtype=self.dtype)(h)
 
 
+def check_config(config: ml_collections.ConfigDict) -> None:
+  """Raises ValueError naming a model setting that cannot work."""
+  if config.model.get('local_heads') and config.model.feature_dim:
+    raise ValueError('model.local_heads needs model.feature_dim=0 (the heads read the '
+                     'flattened conv5 map that x_t then is)')
+
+
 def feature_map_shape(config: ml_collections.ConfigDict) -> tuple[int, int, int]:
   """(H, W, C) of the encoder's last feature map for the config's image size."""
   e = config.model.encoder
@@ -183,9 +194,7 @@ class PokeModel(nn.Module):
                            tuple(c.encoder.pools), c.feature_dim, c.get('keypoints', 0),
                            dtype)
     d = self.config.data
-    if c.get('local_heads') and c.feature_dim:
-      raise ValueError('model.local_heads needs model.feature_dim=0 (the heads read the '
-                       'flattened conv5 map that x_t then is)')
+    check_config(self.config)
     self.inverse = InverseModel(d.location_grid ** 2, d.angle_bins, d.length_bins + 1,
                                 c.inverse_hidden, dtype, c.get('dropout', 0.0),
                                 feature_map_shape(self.config) if c.get('local_heads') else (),

@@ -178,9 +178,7 @@ def validate(config, num_devices: int) -> None:
   if t.get('augment', 'none') not in augment.KINDS:
     raise ValueError(f'unknown train.augment {t.augment!r}: choose '
                      f'{" or ".join(augment.KINDS)}')
-  if config.model.get('local_heads') and config.model.feature_dim:
-    raise ValueError('model.local_heads needs model.feature_dim=0 (the heads read the '
-                     'flattened conv5 map that x_t then is)')
+  poke_model.check_config(config)
   if config.data.validation_fraction <= 0:
     raise ValueError('data.validation_fraction must be positive: training evaluates on '
                      'the validation split')
