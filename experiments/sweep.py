@@ -47,18 +47,13 @@ def main():
     name, overrides = parse_run(spec)
     for seed in map(int, args.seeds.split(',')):
       config = default.get_config(args.variant)
-      with config.unlocked():
-        config.seed = seed
-        config.train.data_dir = args.data_dir
-        config.eval.after_training.num_episodes = 0
-        for key, value in overrides.items():
-          node = config
-          *path, leaf = key.split('.')
-          for part in path:
-            node = node[part]
-          if leaf not in node:
-            raise SystemExit(f'run {spec!r}: unknown config field {key!r}')
-          node[leaf] = type(node[leaf])(value) if isinstance(node[leaf], float) else value
+      config.seed = seed
+      config.train.data_dir = args.data_dir
+      config.eval.after_training.num_episodes = 0
+      try:
+        config.update_from_flattened_dict(overrides)
+      except KeyError as e:
+        raise SystemExit(f'run {spec!r}: {str(e.args[0]).split(" and cannot")[0]}')
       start = time.perf_counter()
       summary = trainer.train_and_evaluate(config, out / f'{name}_s{seed}')
       v = summary['validation']

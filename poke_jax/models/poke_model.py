@@ -127,13 +127,12 @@ class InverseModel(nn.Module):
     return window.reshape(window.shape[0], -1)
 
   def _head_input(self, h, location, onehot):
-    parts = [h[:, :self.hidden] if self.local_map else h, onehot]
-    if self.local_map:
-      parts.append(self._local(h, location))
-    return jnp.concatenate(parts, -1)
+    if not self.local_map:
+      return jnp.concatenate([h, onehot], -1)
+    return jnp.concatenate([h[:, :self.hidden], onehot, self._local(h, location)], -1)
 
   def location_logits(self, h):
-    return self.location_head(h[:, :self.hidden] if self.local_map else h)
+    return self.location_head(h[:, :self.hidden])   # The trunk's part of h.
 
   def angle_logits(self, h, location):
     onehot = jax.nn.one_hot(location, self.num_locations, dtype=h.dtype)

@@ -42,11 +42,14 @@ def mirror(batch: dict, key: jax.Array, config: ml_collections.ConfigDict) -> di
 KINDS = ('none', 'mirror')
 
 
+def check(config: ml_collections.ConfigDict) -> str:
+  """`train.augment`, or ValueError naming it if it is not one of KINDS."""
+  kind = config.train.get('augment', 'none')
+  if kind not in KINDS:
+    raise ValueError(f'unknown train.augment {kind!r}: choose {" or ".join(KINDS)}')
+  return kind
+
+
 def apply(batch: dict, key: jax.Array, config: ml_collections.ConfigDict) -> dict:
   """The augmentation `train.augment` names (one of KINDS)."""
-  kind = config.train.get('augment', 'none')
-  if kind == 'none':
-    return batch
-  if kind == 'mirror':
-    return mirror(batch, key, config)
-  raise ValueError(f'unknown train.augment {kind!r}: choose {" or ".join(KINDS)}')
+  return mirror(batch, key, config) if check(config) == 'mirror' else batch

@@ -175,9 +175,7 @@ def validate(config, num_devices: int) -> None:
     raise ValueError(f'unknown train.data_on_device {t.data_on_device!r}: choose auto, '
                      f'device or host')
   make_optimizer(config)
-  if t.get('augment', 'none') not in augment.KINDS:
-    raise ValueError(f'unknown train.augment {t.augment!r}: choose '
-                     f'{" or ".join(augment.KINDS)}')
+  augment.check(config)
   poke_model.check_config(config)
   if config.data.validation_fraction <= 0:
     raise ValueError('data.validation_fraction must be positive: training evaluates on '
