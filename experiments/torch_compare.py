@@ -13,8 +13,9 @@ asks: bf16 autocast, channels_last, torch.compile. Prints samples/s on random ba
 the figure `python -m poke_jax.experiments.benchmark --only train
 --config=poke_jax/configs/default.py:paper` prints for the JAX step.
 
-PyTorch is not a dependency of poke_jax and is not installed on the device machine; this
-script is here so that the comparison runs wherever it is.
+PyTorch is not a dependency of poke_jax; the device machine's image has it
+(`bash experiments/device_bench.sh torch` runs this script and then the JAX benchmark on
+the same card).
 """
 
 import argparse

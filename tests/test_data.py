@@ -16,6 +16,8 @@ from poke_jax.data import collect
 from poke_jax.data import dataset
 from poke_jax.data import labels
 from poke_jax.sim import cpu_physics
+from poke_jax.sim import probes
+from poke_jax.sim import world as world_lib
 
 TINY = f'--config={ROOT}/poke_jax/configs/default.py:tiny'
 
@@ -58,8 +60,20 @@ def test_sampler_pokes_object_pixels(world, fns):
   assert np.all((np.asarray(action)[:, 3] >= lo) & (np.asarray(action)[:, 3] <= hi))
 
 
+def _assert_same_motion(dm, dc):
+  """Object displacements [M, 2] of two physics runs of the same pokes: mean displacement
+  within 15%, directions consistent (the issue's agreement criterion)."""
+  mean_m, mean_c = np.linalg.norm(dm, axis=1).mean(), np.linalg.norm(dc, axis=1).mean()
+  assert mean_m > 0.01
+  assert abs(mean_c - mean_m) / mean_m < 0.15, (mean_m, mean_c)
+  both = (np.linalg.norm(dm, axis=1) > 0.01) & (np.linalg.norm(dc, axis=1) > 0.01)
+  cos = np.sum(dm[both] * dc[both], 1) / np.linalg.norm(dm[both], axis=1) / np.linalg.norm(dc[both], axis=1)
+  assert both.sum() >= 8 and np.mean(cos > 0.7) > 0.8, cos
+
+
 def test_backends_agree(world, fns):
-  """Same initial states and pokes: mean displacement within 15%, same directions."""
+  """Same initial states and pokes (mjx vs the C engine): mean displacement within 15%,
+  same directions."""
   physics = cpu_physics.CpuPhysics(world)
   key = jax.random.key(21)
   moved_mjx, moved_c = [], []
@@ -74,13 +88,26 @@ def test_backends_agree(world, fns):
     after_c = physics.object_pose(physics.poke(cpu, action))[0][..., :2]
     moved_mjx.append((after_mjx - before)[mask])
     moved_c.append((after_c - before)[mask])
-  dm, dc = np.concatenate(moved_mjx), np.concatenate(moved_c)
-  mean_m, mean_c = np.linalg.norm(dm, axis=1).mean(), np.linalg.norm(dc, axis=1).mean()
-  assert mean_m > 0.01
-  assert abs(mean_c - mean_m) / mean_m < 0.15, (mean_m, mean_c)
-  both = (np.linalg.norm(dm, axis=1) > 0.01) & (np.linalg.norm(dc, axis=1) > 0.01)
-  cos = np.sum(dm[both] * dc[both], 1) / np.linalg.norm(dm[both], axis=1) / np.linalg.norm(dc[both], axis=1)
-  assert both.sum() >= 8 and np.mean(cos > 0.7) > 0.8, cos
+  _assert_same_motion(np.concatenate(moved_mjx), np.concatenate(moved_c))
+
+
+def test_warp_kernels_agree_with_jax_kernels(fns, tiny_config):
+  """MJX's Warp implementation (run here on the CPU) against its JAX one: the same scenes
+  (settled by each) and pokes, the same criterion as the two backends'."""
+  warp_fns = probes.batched(world_lib.PokeWorld(tiny_config.sim, tiny_config.render, 0, 'warp'))
+  key = jax.random.key(22)
+  moved, moved_warp = [], []
+  for round_ in range(2):
+    keys = jax.random.split(jax.random.fold_in(key, round_), BATCH)
+    state, state_warp = fns['reset'](keys), warp_fns['reset'](keys)
+    mask = np.asarray(state.object_mask)
+    np.testing.assert_array_equal(mask, np.asarray(state_warp.object_mask))
+    action = fns['random_pokes'](state, jax.random.fold_in(key, 100 + round_))
+    for f, s, out in ((fns, state, moved), (warp_fns, state_warp, moved_warp)):
+      before = np.asarray(f['pose'](s)[0])[..., :2]
+      after = np.asarray(f['pose'](f['poke'](s, action))[0])[..., :2]
+      out.append((after - before)[mask])
+  _assert_same_motion(np.concatenate(moved), np.concatenate(moved_warp))
 
 
 def test_c_engine_reset_matches_mjx_layout(world, fns):

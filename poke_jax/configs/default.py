@@ -33,6 +33,8 @@ def sim_config() -> ml_collections.ConfigDict:
       rest_speed=0.01,              # m/s: below this (and the angular bound) at rest.
       rest_angular_speed=0.1,       # rad/s.
       poke_length=(0.04, 0.12),     # Range of poke lengths l (m).
+      warp_contacts=32,             # MJX Warp buffers per world: contacts and constraint
+      warp_constraints=192,         # rows (a world needs ~20 and ~100 at most; see README).
   ))
 
 
@@ -52,6 +54,8 @@ def data_config() -> ml_collections.ConfigDict:
   """Random-poke dataset synthesis (`python -m poke_jax.experiments.generate`)."""
   return ml_collections.ConfigDict(dict(
       backend='auto',               # 'mjx', 'mujoco' (C engine) or 'auto' (GPU: mjx, CPU: mujoco).
+      mjx_impl='auto',              # MJX's 'jax' or 'warp' kernels; 'auto': warp on a CUDA GPU
+                                    # where warp-lang is installed, else jax.
       num_pokes=15_000,             # Pairs over all splits (rounded up to whole episodes).
       pokes_per_episode=10,         # K pokes in a row per scene.
       validation_fraction=0.05,     # Of the episodes (scenes), held out.

@@ -72,13 +72,15 @@ def keep_where(skip, old, new):
 
 
 class _MjxBackend:
-  """MJX under jit(vmap); worlds sharded over the local devices (computation follows the
-  sharding of the reset keys and the actions; batches are padded to a multiple of the
-  device count by `Collector`)."""
+  """MJX on batches of worlds. With the 'jax' implementation the worlds are sharded over the
+  local devices (computation follows the sharding of the reset keys and the actions;
+  batches are padded to a multiple of the device count by `Collector`); Warp's kernels run
+  on the first device."""
 
   def __init__(self, world):
+    self.world = world
     self.fns = probes.batched(world)
-    devices = np.asarray(jax.local_devices())
+    devices = np.asarray(jax.local_devices() if world.impl == 'jax' else jax.local_devices()[:1])
     self.sharding = NamedSharding(Mesh(devices, ('worlds',)), P('worlds'))
     self.batch_multiple = devices.size
 
@@ -87,7 +89,7 @@ class _MjxBackend:
 
   def poke(self, state, actions, skip):
     actions, skip = jax.device_put((actions, jnp.asarray(skip)), self.sharding)
-    return keep_where(skip, state, self.fns['poke'](state, actions))
+    return self.world.select(skip, state, self.fns['poke'](state, actions))
 
   def pose(self, state):
     return tuple(np.asarray(x) for x in self.fns['pose'](state))
@@ -125,7 +127,8 @@ class Collector:
     if backend not in BACKENDS:
       raise ValueError(f'unknown physics backend {backend!r}: choose one of {BACKENDS}')
     self.config = config
-    self.world = world_lib.PokeWorld(config.sim, config.render, pool)
+    impl = world_lib.resolve_impl(config.data.mjx_impl) if backend == 'mjx' else 'jax'
+    self.world = world_lib.PokeWorld(config.sim, config.render, pool, impl)
     self.bins = labels.Bins.from_config(config)
     self.backend = (_MjxBackend(self.world) if backend == 'mjx'
                     else _CpuBackend(self.world, config.data.num_threads))

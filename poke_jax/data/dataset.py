@@ -80,6 +80,8 @@ def config_fingerprint(config) -> str:
   data = {k: v for k, v in config.data.to_dict().items()
           if k not in ('batch_size', 'num_threads')}
   data['backend'] = resolve_backend(config)
+  # MJX's kernels matter only to the mjx backend (and differ in float rounding alone).
+  data['mjx_impl'] = world_lib.resolve_impl(config.data.mjx_impl) if data['backend'] == 'mjx' else None
   return json.dumps(dict(seed=config.seed, sim=config.sim.to_dict(),
                          render=config.render.to_dict(), data=data),
                     sort_keys=True, default=list)
@@ -243,8 +245,9 @@ def generate(config, data_dir: pathlib.Path) -> str:
   seconds = time.perf_counter() - start
   total = sum(s.num_examples for s in b.info.splits.values())
   backend = resolve_backend(config)
-  where = (f'{jax.local_device_count()} device(s)' if backend == 'mjx'
-           else f'{config.data.num_threads or os.cpu_count()} thread(s)')
+  impl = world_lib.resolve_impl(config.data.mjx_impl)
+  where = (f'{impl}, {jax.local_device_count() if impl == "jax" else 1} device(s)'
+           if backend == 'mjx' else f'{config.data.num_threads or os.cpu_count()} thread(s)')
   return f'[{backend}, {where}] ' + b.stats.summary(seconds, total)
 
 

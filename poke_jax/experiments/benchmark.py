@@ -93,7 +93,8 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
     for _ in collector.episodes(ids(r)):
       pairs += 1
   seconds = time.perf_counter() - start
-  return {'backend': backend, 'image': f'{size}x{size}', 'episodes per batch': batch,
+  impl = {'mjx_impl': collector.world.impl} if backend == 'mjx' else {}
+  return {'backend': backend, **impl, 'image': f'{size}x{size}', 'episodes per batch': batch,
           'first batch s incl. compile': first, 'pairs_per_s': pairs / seconds}
 
 

@@ -20,14 +20,23 @@ from poke_jax.sim import world as world_lib
 
 
 def batched(world: world_lib.PokeWorld) -> dict[str, Callable]:
-  """jit(vmap(...)) of the world's pure functions, keyed by name."""
+  """The world's functions for batches of worlds, jitted, keyed by name: reset, place, poke
+  (the *_batch functions), render, random_pokes, pose (vmapped over qpos and geom poses,
+  so that they work for either MJX implementation)."""
+  def pose(state):
+    return jax.vmap(world.pose_from_qpos)(state.data.qpos)
+
   def random_pokes(state, key):
     keys = jax.random.split(key, state.object_mask.shape[0])
-    return jax.vmap(actions.random_object_poke, (None, 0, 0))(world, state, keys)
+    pos, _ = pose(state)
+    return jax.vmap(actions.random_poke_on, (None, 0, 0, 0))(world, state.object_mask, pos, keys)
 
-  return dict(reset=jax.jit(jax.vmap(world.reset)), place=jax.jit(jax.vmap(world.place)),
-              poke=jax.jit(jax.vmap(world.poke)), render=jax.jit(jax.vmap(world.render)),
-              random_pokes=jax.jit(random_pokes), pose=jax.jit(jax.vmap(world.object_pose)))
+  def render(state):
+    return jax.vmap(world.renderer)(state.data.geom_xpos, state.data.geom_xmat)
+
+  return dict(reset=jax.jit(world.reset_batch), place=jax.jit(world.place_batch),
+              poke=jax.jit(world.poke_batch), render=jax.jit(render),
+              random_pokes=jax.jit(random_pokes), pose=jax.jit(pose))
 
 
 def _single_object_scenes(world, slots, xy, yaw):

@@ -2,7 +2,10 @@
 
 Shaped like mujoco_playground's environments: a `PokeWorld` holds the static scene (the
 compiled MjModel and its MJX copy, object slots, renderer) and its methods are pure
-functions of pytrees, so `jax.jit(jax.vmap(world.poke))` runs a batch of worlds.
+functions of pytrees, so `jax.jit(jax.vmap(world.poke))` runs a batch of worlds. The
+physics itself is written for batches (`reset_batch`, `place_batch`, `poke_batch`: each
+world steps until its objects rest, then waits for the others), which also runs MJX's
+Warp implementation on GPUs; the per-world functions are those for a batch of one.
 
 A poke action is the paper's (p, theta, l) as a float vector [x, y, theta, length] in
 world units (metres, radians) on the table plane. The finger is lowered at
@@ -26,6 +29,23 @@ from poke_jax.sim import render as render_lib
 from poke_jax.sim import scene
 
 GRAVITY = 9.81
+IMPLS = ('jax', 'warp')
+
+
+def warp_available() -> bool:
+  """Whether MJX's Warp implementation can run here (warp-lang installed, a CUDA GPU)."""
+  # pylint: disable-next=g-import-not-at-top
+  from mujoco.mjx import warp as mjx_warp
+  return mjx_warp.WARP_INSTALLED and jax.default_backend() == 'gpu'
+
+
+def resolve_impl(impl: str) -> str:
+  """'auto' -> 'warp' where `warp_available()`, else 'jax'; other names unchanged."""
+  if impl == 'auto':
+    return 'warp' if warp_available() else 'jax'
+  if impl not in IMPLS:
+    raise ValueError(f"unknown MJX implementation {impl!r}: choose 'auto' or one of {IMPLS}")
+  return impl
 
 
 @struct.dataclass
@@ -72,6 +92,17 @@ def yaw_from_quat(quat: jax.Array) -> jax.Array:
   return jnp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def _quiet_solver_limits(model: mjx.Model) -> mjx.Model:
+  """Warp's kernels print a warning at every step that a solver iteration cap is reached;
+  the C engine and MJX's JAX kernels stop there silently, as `option.iterations` asks.
+  Overflow of the contact and constraint buffers still warns."""
+  # pylint: disable-next=g-import-not-at-top
+  from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
+  quiet = OverflowType.ALL & ~(OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS)
+  opt = model.opt.replace(_impl=model.opt._impl.replace(warn_overflow=int(quiet)))  # pylint: disable=protected-access
+  return model.replace(opt=opt)
+
+
 def num_pools(sim: ml_collections.ConfigDict) -> int:
   """How many object pools (compiled worlds) `sim.objects` splits into."""
   names = scene.resolve_objects(sim.objects, sim.assets_dir or scene.ASSETS_DIR)
@@ -82,9 +113,17 @@ class PokeWorld:
   """A compiled arena with a pool of objects, and the pure functions that act on it."""
 
   def __init__(self, sim: ml_collections.ConfigDict, render: ml_collections.ConfigDict,
-               pool: int = 0):
-    """Compiles the world holding object pool `pool` of `sim.objects` (see `num_pools`)."""
+               pool: int = 0, impl: str = 'jax'):
+    """Compiles the world holding object pool `pool` of `sim.objects` (see `num_pools`).
+
+    `impl` is MJX's implementation: 'jax' (any device; the per-world functions work under
+    `vmap`) or 'warp' (MuJoCo Warp kernels, much faster on NVIDIA GPUs; needs the
+    `warp-lang` package and runs the *_batch functions only). See `resolve_impl`.
+    """
+    if impl not in IMPLS:
+      raise ValueError(f'unknown MJX implementation {impl!r}: choose one of {IMPLS}')
     self.config = sim
+    self.impl = impl
     pools = scene.object_pools(
         scene.resolve_objects(sim.objects, sim.assets_dir or scene.ASSETS_DIR), sim.pool_size)
     if not 0 <= pool < len(pools):
@@ -102,7 +141,12 @@ class PokeWorld:
     self.mj_model = scene.build_model(self.object_names, sim.assets_dir or scene.ASSETS_DIR,
                                       sim.max_geom_pairs)
     m = self.mj_model
-    self.mjx_model = mjx.put_model(m)
+    if impl == 'warp':
+      import warp  # pylint: disable=g-import-not-at-top
+      warp.config.quiet = True   # No banner on start.
+    self.mjx_model = mjx.put_model(m, impl=impl)
+    if impl == 'warp':
+      self.mjx_model = _quiet_solver_limits(self.mjx_model)
     self.body_ids = np.array([m.body(f'obj{i}/{n}').id for i, n in enumerate(self.object_names)])
     joints = [m.joint(f'obj{i}/joint').id for i in range(self.num_slots)]
     self.qpos_adr = m.jnt_qposadr[joints]
@@ -134,52 +178,181 @@ class PokeWorld:
   # ---- state helpers -------------------------------------------------------------------
 
   def object_pose(self, state: State) -> tuple[jax.Array, jax.Array]:
-    """Centres of mass [N, 3] and wxyz quaternions [N, 4] of all slots."""
-    qpos = state.data.qpos
+    """Centres of mass [N, 3] and wxyz quaternions [N, 4] of all slots of one world."""
+    return self.pose_from_qpos(state.data.qpos)
+
+  def pose_from_qpos(self, qpos: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """`object_pose` from one world's qpos [nq]."""
     idx = self.qpos_adr[:, None]
     quat = qpos[idx + 3 + np.arange(4)]
     return centre_of_mass(qpos[idx + np.arange(3)], quat, self.com_offset, jnp), quat
 
-  def _pin(self, data: mjx.Data, mask: jax.Array, finger_xyz: jax.Array) -> mjx.Data:
-    """Puts the finger at `finger_xyz` at rest and holds parked objects at their spots."""
+  def _pinned(self, qpos, qvel, xfrc, mask, finger_xyz):
+    """One world's qpos, qvel and xfrc_applied with the finger at `finger_xyz` at rest and
+    parked objects held at their spots (lifted against gravity)."""
     idx = self.qpos_adr[:, None] + np.arange(7)
     parked = jnp.concatenate([jnp.asarray(self.park_qpos), jnp.tile(jnp.array([1.0, 0, 0, 0]),
                                                                    (self.num_slots, 1))], -1)
-    qpos = data.qpos.at[idx].set(jnp.where(mask[:, None], data.qpos[idx], parked))
+    qpos = qpos.at[idx].set(jnp.where(mask[:, None], qpos[idx], parked.astype(qpos.dtype)))
     qpos = qpos.at[self.finger_qpos].set(finger_xyz)
     dof = self.dof_adr[:, None] + np.arange(6)
-    qvel = data.qvel.at[dof].set(jnp.where(mask[:, None], data.qvel[dof], 0.0))
+    qvel = qvel.at[dof].set(jnp.where(mask[:, None], qvel[dof], 0.0))
     qvel = qvel.at[self.finger_dof].set(0.0)
     lift = jnp.where(mask, 0.0, self.object_mass * GRAVITY)
-    xfrc = data.xfrc_applied.at[self.body_ids, 2].set(lift)
-    return data.replace(qpos=qpos, qvel=qvel, ctrl=finger_xyz, xfrc_applied=xfrc)
+    return qpos, qvel, xfrc.at[self.body_ids, 2].set(lift)
 
-  def at_rest(self, state_or_data) -> jax.Array:
-    data, mask = (state_or_data.data, state_or_data.object_mask)
-    dof = self.dof_adr[:, None] + np.arange(6)
-    v = data.qvel[dof]
+  def _pin(self, data: mjx.Data, mask: jax.Array, finger_xyz: jax.Array) -> mjx.Data:
+    """A batch of worlds (mask [B, N], finger_xyz [B, 3]) pinned as `_pinned` says."""
+    qpos, qvel, xfrc = jax.vmap(self._pinned)(data.qpos, data.qvel, data.xfrc_applied, mask,
+                                              finger_xyz)
+    return data.replace(qpos=qpos, qvel=qvel, ctrl=finger_xyz.astype(data.ctrl.dtype),
+                        xfrc_applied=xfrc)
+
+  def _moving(self, qvel: jax.Array, mask: jax.Array) -> jax.Array:
+    """Whether any present object of one world moves faster than the rest thresholds."""
+    v = qvel[self.dof_adr[:, None] + np.arange(6)]
     moving = (jnp.linalg.norm(v[:, :3], axis=-1) > self.config.rest_speed) | (
         jnp.linalg.norm(v[:, 3:], axis=-1) > self.config.rest_angular_speed)
-    return ~jnp.any(moving & mask)
+    return jnp.any(moving & mask)
+
+  def at_rest(self, state: State) -> jax.Array:
+    """Whether every present object of one world (an unbatched state) is at rest."""
+    return ~self._moving(state.data.qvel, state.object_mask)
 
   def _settling(self, data: mjx.Data, mask: jax.Array, steps: jax.Array) -> jax.Array:
-    """Whether settling goes on after `steps` settle steps: fewer than `min_settle_steps`,
-    or objects still moving and fewer than `settle_steps`."""
+    """Per world [B]: whether settling goes on after `steps` [B] settle steps: fewer than
+    `min_settle_steps`, or objects still moving and fewer than `settle_steps`."""
     cfg = self.config
     return (steps < cfg.min_settle_steps) | (
-        (steps < cfg.settle_steps) & ~self.at_rest(State(data, mask, steps)))
+        (steps < cfg.settle_steps) & jax.vmap(self._moving)(data.qvel, mask))
 
-  def _settle(self, data: mjx.Data, mask: jax.Array) -> tuple[mjx.Data, jax.Array]:
-    """Steps until all present objects are at rest or `settle_steps` have passed."""
-    def moving(carry):
-      d, i = carry
-      return self._settling(d, mask, i)
+  # ---- batches of worlds -------------------------------------------------------------
+  # The physics runs on batches: each world steps while it is busy and then stays frozen,
+  # which is what `vmap` of a per-world while_loop does, written out so that MJX's Warp
+  # implementation (whose contact buffers are shared by all worlds of a batch) runs too.
 
-    def step(carry):
-      d, i = carry
-      return mjx.step(self.mjx_model, d), i + 1
+  def _shared(self, data: mjx.Data):
+    """Per leaf of a batch's data: True for buffers all worlds share (Warp's contacts), which
+    carry no world axis; False for per-world leaves."""
+    if self.impl == 'jax':
+      return jax.tree_util.tree_map(lambda _: False, data)
+    # pylint: disable-next=g-import-not-at-top
+    from mujoco.mjx._src.types import tree_path_to_attr_str
+    from mujoco.mjx.warp import types as warp_types  # pylint: disable=g-import-not-at-top
+    per_world = warp_types._BATCH_DIM['Data']  # pylint: disable=protected-access
+    return jax.tree_util.tree_map_with_path(
+        lambda path, _: not per_world.get(tree_path_to_attr_str(path), True), data)
 
-    return jax.lax.while_loop(moving, step, (data, jnp.int32(0)))
+  def _where(self, cond: jax.Array, new: mjx.Data, old: mjx.Data) -> mjx.Data:
+    """Per world: `new` where cond [B] holds, else `old` (shared buffers: `new`)."""
+    def pick(shared, a, b):
+      return a if shared else jnp.where(cond.reshape((-1,) + (1,) * (a.ndim - 1)), a, b)
+    return jax.tree_util.tree_map(pick, self._shared(new), new, old)
+
+  def _batch_fn(self, fn):
+    """`fn(model, data)` of MJX applied to a batch of worlds (Warp's kernels take the batch
+    as it is; the JAX implementation is vmapped)."""
+    if self.impl == 'warp':
+      return lambda data: fn(self.mjx_model, data)
+    return lambda data: jax.vmap(fn, (None, 0))(self.mjx_model, data)
+
+  def _batch_data(self, qpos: jax.Array) -> mjx.Data:
+    """Fresh data of a batch of worlds at positions qpos [B, nq]."""
+    batch = qpos.shape[0]
+    if self.impl == 'jax':
+      data = jax.vmap(lambda _: mjx.make_data(self.mjx_model))(qpos)
+      return data.replace(qpos=qpos.astype(data.qpos.dtype))
+    cfg = self.config
+    with jax.ensure_compile_time_eval():   # A host-side template, also when traced.
+      template = mjx.make_data(self.mj_model, impl='warp', naconmax=batch * cfg.warp_contacts,
+                               njmax=cfg.warp_constraints)
+
+    def widen(shared, leaf):
+      leaf = np.asarray(leaf)
+      if not shared:
+        return jnp.broadcast_to(leaf, (batch,) + leaf.shape)
+      if leaf.size and np.all(leaf == leaf.flat[0]):   # Not a large constant in the program.
+        return jnp.full(leaf.shape, leaf.flat[0], leaf.dtype)
+      return jnp.asarray(leaf)
+
+    data = jax.tree_util.tree_map(widen, self._shared(template), template)
+    return data.replace(qpos=qpos.astype(data.qpos.dtype))
+
+  def _simulate(self, data: mjx.Data, busy, drive) -> tuple[mjx.Data, jax.Array]:
+    """Steps each world of a batch while `busy(data, steps)` [B] holds; `drive(data, steps)`
+    sets the controls before each step. Returns the data and the steps [B] each took."""
+    step = self._batch_fn(mjx.step)
+
+    def body(carry):
+      d, steps, active = carry
+      d = self._where(active, step(drive(d, steps)), d)
+      steps = steps + active.astype(steps.dtype)
+      return d, steps, busy(d, steps)
+
+    steps = jnp.zeros(data.qpos.shape[0], jnp.int32)
+    data, steps, _ = jax.lax.while_loop(lambda c: jnp.any(c[2]), body,
+                                        (data, steps, busy(data, steps)))
+    return data, steps
+
+  def _kinematics(self, data: mjx.Data) -> mjx.Data:
+    return self._batch_fn(mjx.kinematics)(data)
+
+  def place_batch(self, mask: jax.Array, xy: jax.Array, yaw: jax.Array) -> State:
+    """`place` for a batch: mask [B, N], xy [B, N, 2], yaw [B, N]."""
+    batch = mask.shape[0]
+    data = self._batch_data(jax.vmap(self.initial_qpos)(mask, xy, yaw))
+    retract = jnp.broadcast_to(jnp.asarray(self.config.retract, jnp.float32), (batch, 3))
+    data = self._pin(data, mask, retract)
+    data, steps = self._simulate(data, lambda d, i: self._settling(d, mask, i),
+                                 lambda d, i: d)
+    return State(data=self._kinematics(data), object_mask=mask, num_steps=steps)
+
+  def reset_batch(self, keys: jax.Array) -> State:
+    """`reset` for keys [B]."""
+    return self.place_batch(*jax.vmap(self.sample_scene)(keys))
+
+  def poke_batch(self, state: State, action: jax.Array) -> State:
+    """`poke` for a batch: state of B worlds, actions [B, 4].
+
+    One loop of physics steps runs the finger's schedule, then (the finger pinned out of
+    view) the settling: one `mjx.step` in the compiled program instead of two, which halves
+    the poke's compile time.
+    """
+    cfg = self.config
+    mask = state.object_mask
+    p1, p2 = jax.vmap(poke_endpoints)(action)
+    targets = jax.vmap(lambda a, b: finger_targets(cfg, a, b))(p1, p2)   # [B, T, 3]
+    n = targets.shape[1]
+    batch = action.shape[0]
+    hover = jnp.concatenate([p1, jnp.full((batch, 1), cfg.hover_height, p1.dtype)], -1)
+    retract = jnp.broadcast_to(jnp.asarray(cfg.retract, jnp.float32), (batch, 3))
+    data = self._pin(state.data, mask, hover)
+
+    def busy(d, i):
+      # At least one step after the finger is pinned out of view at i == n.
+      return (i <= n) | self._settling(d, mask, i - n)
+
+    def drive(d, i):
+      d = self._where(i == n, self._pin(d, mask, retract), d)
+      target = jnp.take_along_axis(targets, jnp.minimum(i, n - 1)[:, None, None], 1)[:, 0]
+      return d.replace(ctrl=jnp.where((i < n)[:, None], target.astype(d.ctrl.dtype), d.ctrl))
+
+    data, steps = self._simulate(data, busy, drive)
+    return State(data=self._kinematics(data), object_mask=mask, num_steps=steps)
+
+  def select(self, cond: jax.Array, a: State, b: State) -> State:
+    """Per world of a batch: `a` where cond [B] holds, else `b`."""
+    return State(data=self._where(cond, a.data, b.data),
+                 object_mask=jnp.where(cond[:, None], a.object_mask, b.object_mask),
+                 num_steps=jnp.where(cond, a.num_steps, b.num_steps))
+
+  def _one(self, batch_fn, *args):
+    """A batch function applied to one world (unbatched arguments and result)."""
+    if self.impl != 'jax':
+      raise ValueError(f"PokeWorld's per-world functions need impl='jax' (this world has "
+                       f"impl={self.impl!r}); use the *_batch functions")
+    out = batch_fn(*jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], args))
+    return jax.tree_util.tree_map(lambda x: x[0], out)
 
   # ---- the three pure functions ------------------------------------------------------
 
@@ -211,7 +384,7 @@ class PokeWorld:
 
   def reset(self, key: jax.Array) -> State:
     """A new scene (see `sample_scene`), settled until at rest."""
-    return self.place(*self.sample_scene(key))
+    return self._one(self.reset_batch, key)
 
   def initial_qpos(self, mask: jax.Array, xy: jax.Array, yaw: jax.Array) -> jax.Array:
     """qpos [nq] of a scene before settling: objects 1 mm above the table."""
@@ -224,41 +397,11 @@ class PokeWorld:
 
     Objects are dropped from 1 mm and simulated until at rest; absent slots are parked.
     """
-    data = mjx.make_data(self.mjx_model)
-    qpos = self.initial_qpos(mask, xy, yaw).astype(data.qpos.dtype)
-    data = self._pin(data.replace(qpos=qpos), mask, jnp.asarray(self.config.retract))
-    data, steps = self._settle(data, mask)
-    return State(data=mjx.kinematics(self.mjx_model, data), object_mask=mask, num_steps=steps)
+    return self._one(self.place_batch, mask, xy, yaw)
 
   def poke(self, state: State, action: jax.Array) -> State:
-    """Executes one poke [x, y, theta, length] and simulates until objects are at rest.
-
-    One `while_loop` of physics steps runs the finger's schedule, then (the finger pinned
-    out of view) the settling: one `mjx.step` in the compiled program instead of two,
-    which halves the poke's compile time (results change only by float rounding).
-    """
-    cfg = self.config
-    mask = state.object_mask
-    p1, p2 = poke_endpoints(action)
-    targets = finger_targets(cfg, p1, p2)
-    n = targets.shape[0]
-    data = self._pin(state.data, mask, jnp.append(p1, cfg.hover_height))
-
-    def moving(carry):
-      d, i = carry
-      # At least one step after the finger is pinned out of view at i == n.
-      return (i <= n) | self._settling(d, mask, i - n)
-
-    def step(carry):
-      d, i = carry
-      pinned = self._pin(d, mask, jnp.asarray(cfg.retract))
-      d = jax.tree_util.tree_map(lambda a, b: jnp.where(i == n, a, b), pinned, d)
-      d = d.replace(ctrl=jnp.where(i < n, targets[jnp.minimum(i, n - 1)], d.ctrl))
-      return mjx.step(self.mjx_model, d), i + 1
-
-    data, steps = jax.lax.while_loop(moving, step, (data, jnp.int32(0)))
-    return State(data=mjx.kinematics(self.mjx_model, data), object_mask=mask,
-                 num_steps=steps)
+    """Executes one poke [x, y, theta, length] and simulates until objects are at rest."""
+    return self._one(self.poke_batch, state, action)
 
   def render_params(self) -> render_lib.RenderParams:
     return self.renderer.default_params()
