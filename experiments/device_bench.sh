@@ -3,7 +3,7 @@
 #   bash experiments/device_bench.sh PART...
 # Parts: train (train-step benchmark, paper and default), eval (greedy episodes, batch
 # 1024), world (MJX physics and renderer, batch 4096, pool 0), data (synthesis pairs/s at
-# 64 px: mjx with 8192 worlds, mujoco on all cores with 1024), data227 (both at 227 px),
+# 64 px: mjx with 8192 worlds, or each of $WORLDS, mujoco on all cores with 1024), data227 (both at 227 px),
 # generate (100K pokes, mjx backend, 8192 worlds a batch, into /tmp/gen),
 # scale (issue 6, on a kind with several GPUs: paper training samples/s and mjx synthesis
 # pairs/s on 1, 2, 4 and 8 GPUs, weak scaling: per-GPU batch fixed), sweep (training choices
@@ -29,7 +29,7 @@ fi
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader
 python3 -c "import jax, flax, mujoco; print('jax', jax.__version__, 'flax', flax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
 python3 -c "import warp; print('warp', warp.__version__)" 2>/dev/null | tail -1 || echo 'no warp-lang: MJX runs its JAX kernels'
-filter() { grep -v -i -E 'warp|^I[0-9]{4}|it/s\]|pair/s\]|examples/s\]|step/s\]'; }
+filter() { grep -v -E '^Module |^I[0-9]{4}|it/s\]|pair/s\]|examples/s\]|step/s\]'; }
 bench() { python3 -m poke_jax.experiments.benchmark "$@" 2>&1 | filter; }
 for part in "$@"; do
   echo "== $part"
@@ -37,7 +37,9 @@ for part in "$@"; do
     train) for v in paper default; do bench --only train --config=poke_jax/configs/default.py:$v; done;;
     eval) bench --only eval --batch 1024 --repeats 2;;
     world) bench --only world --batch 4096 --pool 0;;
-    data) bench --only data --batch 8192 --repeats 1 --backends mjx --sizes 64
+    data) for worlds in ${WORLDS:-8192}; do
+        bench --only data --batch $worlds --repeats 1 --backends mjx --sizes 64
+      done
       bench --only data --batch 1024 --repeats 1 --backends mujoco --sizes 64;;
     data227) bench --only data --batch 1024 --repeats 1 --backends mjx,mujoco --sizes 227;;
     scale) gpus=$(nvidia-smi -L | wc -l)

@@ -282,10 +282,14 @@ class PokeWorld:
     """Steps each world of a batch while `busy(data, steps)` [B] holds; `drive(data, steps)`
     sets the controls before each step. Returns the data and the steps [B] each took."""
     step = self._batch_fn(mjx.step)
+    # A batch of one stops when its world does (and under an outer vmap, JAX's while-loop
+    # batching holds finished worlds itself): no second select over the whole state.
+    hold = data.qpos.shape[0] > 1
 
     def body(carry):
       d, steps, active = carry
-      d = self._where(active, step(drive(d, steps)), d)
+      stepped = step(drive(d, steps))
+      d = self._where(active, stepped, d) if hold else stepped
       steps = steps + active.astype(steps.dtype)
       return d, steps, busy(d, steps)
 
