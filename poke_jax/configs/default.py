@@ -157,7 +157,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.sim.push_steps = 60
     config.sim.settle_steps = 100
     config.render.height = config.render.width = 32
-    config.demo.num_worlds = 2
+    config.demo.num_worlds = 16         # = tests/conftest.BATCH: show_world shares its programs.
     config.demo.num_pokes = 1
     config.data.num_pokes = 96
     config.data.pokes_per_episode = 3
