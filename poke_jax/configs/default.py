@@ -34,7 +34,8 @@ def sim_config() -> ml_collections.ConfigDict:
       rest_angular_speed=0.1,       # rad/s.
       poke_length=(0.04, 0.12),     # Range of poke lengths l (m).
       warp_contacts=32,             # MJX Warp buffers per world: contacts and constraint
-      warp_constraints=192,         # rows (a world needs ~20 and ~100 at most; see README).
+      warp_constraints=192,         # rows (settled tiny worlds used < 7 and <= 48; Warp
+                                    # warns when a step overflows them).
   ))
 
 
