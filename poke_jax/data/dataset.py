@@ -245,9 +245,12 @@ def generate(config, data_dir: pathlib.Path) -> str:
   seconds = time.perf_counter() - start
   total = sum(s.num_examples for s in b.info.splits.values())
   backend = resolve_backend(config)
-  impl = world_lib.resolve_impl(config.data.mjx_impl)
-  where = (f'{impl}, {jax.local_device_count() if impl == "jax" else 1} device(s)'
-           if backend == 'mjx' else f'{config.data.num_threads or os.cpu_count()} thread(s)')
+  if backend == 'mjx':
+    impl = world_lib.resolve_impl(config.data.mjx_impl)   # Warp's kernels use one device.
+    where = f'{impl}, {jax.local_device_count() if impl == "jax" else 1} device(s)'
+  else:
+    where = f'{config.data.num_threads or os.cpu_count()} thread(s)'
+
   return f'[{backend}, {where}] ' + b.stats.summary(seconds, total)
 
 

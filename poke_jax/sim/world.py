@@ -298,15 +298,17 @@ class PokeWorld:
                                         (data, steps, busy(data, steps)))
     return data, steps
 
+  def _retracted(self, batch: int) -> jax.Array:
+    """The finger's parking spot for each of `batch` worlds, [B, 3]."""
+    return jnp.broadcast_to(jnp.asarray(self.config.retract, jnp.float32), (batch, 3))
+
   def _kinematics(self, data: mjx.Data) -> mjx.Data:
     return self._batch_fn(mjx.kinematics)(data)
 
   def place_batch(self, mask: jax.Array, xy: jax.Array, yaw: jax.Array) -> State:
     """`place` for a batch: mask [B, N], xy [B, N, 2], yaw [B, N]."""
-    batch = mask.shape[0]
     data = self._batch_data(jax.vmap(self.initial_qpos)(mask, xy, yaw))
-    retract = jnp.broadcast_to(jnp.asarray(self.config.retract, jnp.float32), (batch, 3))
-    data = self._pin(data, mask, retract)
+    data = self._pin(data, mask, self._retracted(mask.shape[0]))
     data, steps = self._simulate(data, lambda d, i: self._settling(d, mask, i),
                                  lambda d, i: d)
     return State(data=self._kinematics(data), object_mask=mask, num_steps=steps)
@@ -329,7 +331,7 @@ class PokeWorld:
     n = targets.shape[1]
     batch = action.shape[0]
     hover = jnp.concatenate([p1, jnp.full((batch, 1), cfg.hover_height, p1.dtype)], -1)
-    retract = jnp.broadcast_to(jnp.asarray(cfg.retract, jnp.float32), (batch, 3))
+    retract = self._retracted(batch)
     data = self._pin(state.data, mask, hover)
 
     def busy(d, i):
