@@ -8,7 +8,8 @@
 # scale (issue 6, on a kind with several GPUs: paper training samples/s and mjx synthesis
 # pairs/s on 1, 2, 4 and 8 GPUs, weak scaling: per-GPU batch fixed), sweep (training choices
 # of the default model: validation accuracies of the runs in $SWEEP, see experiments/sweep.py),
-# torch (experiments/torch_compare.py: the paper model's step in PyTorch, in the image).
+# torch (experiments/torch_compare.py: the paper model's step in PyTorch, in the image,
+# between JAX's with model.pool=slices and =window).
 # MJX's Warp kernels (data.mjx_impl=auto picks them on a GPU) need warp-lang, which travels
 # in two parts over two calls to one warm machine (experiments/pack_warp.sh; carry
 # [".whl", ".wparts/0"] first, then [".wparts/1"]): the parts gather in /tmp/wparts and
@@ -61,9 +62,12 @@ for part in "$@"; do
         --config.data.backend=mujoco --config.data.num_pokes=$pairs 2>&1 | tail -1 | filter
       python3 experiments/sweep.py --seeds "${SEEDS:-0}" --data_dir /tmp/sw$pairs/data \
         --out /tmp/sweep$pairs ${SWEEP:-base} 2>&1 | grep '^{' | tee -a "${OUT:-/tmp}/sweep.jsonl";;
-    torch) # The `paper` training step in PyTorch (issue 4's side-by-side), then JAX's.
+    torch) # The `paper` training step in JAX, in PyTorch (issue 4's side-by-side), and in
+      # JAX with reduce_window pooling (model.pool=window, the earlier default).
+      bench --only train --config=poke_jax/configs/default.py:paper
       python3 -c 'import torch; print("torch", torch.__version__)' && python3 experiments/torch_compare.py --steps 50
-      bench --only train --config=poke_jax/configs/default.py:paper;;
+      bench --only train --config=poke_jax/configs/default.py:paper --config.model.pool=window \
+        | grep -E 'variant|samples_per_s|mfu';;
     generate) python3 -m poke_jax.experiments.generate --workdir /tmp/gen --config.data.backend=mjx \
         --config.data.num_pokes=100000 --config.data.batch_size=8192 2>&1 | tail -2 | filter;;
   esac

@@ -182,7 +182,7 @@ def test_same_config_same_dataset_and_no_rebuild(tiny_dataset, tmp_path):
 
 def test_different_config_is_refused(tiny_dataset):
   config, data_dir, _ = tiny_dataset
-  info = data_dir / dataset.NAME / '1.0.0' / 'dataset_info.json'
+  info = data_dir / dataset.NAME / str(dataset.PokeDataset.VERSION) / 'dataset_info.json'
   before = info.read_bytes()
   other = default.get_config('tiny')
   with other.unlocked():
@@ -194,7 +194,7 @@ def test_different_config_is_refused(tiny_dataset):
 
 
 def test_incomplete_generation_is_not_loaded(tmp_path):
-  junk = tmp_path / dataset.NAME / 'incomplete.ABC123_1.0.0'
+  junk = tmp_path / dataset.NAME / f'incomplete.ABC123_{dataset.PokeDataset.VERSION}'
   junk.mkdir(parents=True)
   (junk / 'poke_dataset-train.array_record-00000-of-00001').write_bytes(b'half')
   config = default.get_config('tiny')

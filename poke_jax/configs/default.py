@@ -88,6 +88,7 @@ def model_config() -> ml_collections.ConfigDict:
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
       dropout=0.0,                  # On the inverse model's hidden units, in training.
       dtype='float32',              # Compute dtype (parameters stay float32).
+      pool='slices',                # Max-pooling as strided slices or 'window' (models.max_pool).
   ))
 
 

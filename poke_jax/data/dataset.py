@@ -54,9 +54,12 @@ def episode_splits(config) -> dict[str, np.ndarray]:
 def features(config) -> tfds.features.FeaturesDict:
   h, w, k = config.render.height, config.render.width, config.sim.num_objects
   T, S = tfds.features.Tensor, tfds.features.Scalar
+  # Images as raw bytes: TFDS's default stores a uint8 tensor as an int64 list, which it
+  # fills one Python int at a time (most of the time of writing a pair).
+  image = lambda: T(shape=(h, w, 3), dtype=np.uint8, encoding='bytes')
   return tfds.features.FeaturesDict({
-      'image_before': T(shape=(h, w, 3), dtype=np.uint8),
-      'image_after': T(shape=(h, w, 3), dtype=np.uint8),
+      'image_before': image(),
+      'image_after': image(),
       'location_bin': S(dtype=np.int32),
       'angle_bin': S(dtype=np.int32),
       'length_bin': S(dtype=np.int32),
@@ -128,8 +131,9 @@ class Stats:
 class PokeDataset(tfds.core.GeneratorBasedBuilder):
   """Random pokes: (image_before, image_after, poke) with labels and ground truth."""
 
-  VERSION = tfds.core.Version('1.0.0')
-  RELEASE_NOTES = {'1.0.0': 'First release.'}
+  VERSION = tfds.core.Version('1.1.0')
+  RELEASE_NOTES = {'1.0.0': 'First release.',
+                   '1.1.0': 'Images stored as raw bytes (were int64 lists).'}
 
   def __init__(self, poke_config: ml_collections.ConfigDict | None = None, **kwargs):
     """`poke_config` None (as from `tfds.data_source`) reads it from the built dataset."""

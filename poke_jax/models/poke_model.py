@@ -20,6 +20,7 @@ a prediction of x_t+1.
 
 from __future__ import annotations
 
+import functools
 from typing import Sequence
 
 import flax.linen as nn
@@ -39,6 +40,7 @@ class Encoder(nn.Module):
   feature_dim: int = 0          # 0: no projection; x_t is the flattened conv5 output.
   keypoints: int = 0            # k > 0: append conv k's spatial soft-argmax (`keypoints`).
   dtype: jnp.dtype = jnp.float32
+  pool: str = 'slices'          # `max_pool`'s implementation.
 
   @nn.compact
   def __call__(self, images: jax.Array) -> jax.Array:
@@ -54,13 +56,34 @@ class Encoder(nn.Module):
         scale = self.param('keypoint_scale', nn.initializers.ones, (f,))
         points = keypoints(x, scale).astype(self.dtype)
       if i + 1 in self.pools and min(x.shape[1:3]) >= 3:  # Tiny images skip late pools.
-        x = nn.max_pool(x, (3, 3), (2, 2))
+        x = max_pool(x, self.pool)
     x = x.reshape(x.shape[0], -1)
     if self.keypoints:
       x = jnp.concatenate([x, points], -1)
     if self.feature_dim:
       x = nn.relu(nn.Dense(self.feature_dim, dtype=self.dtype, name='project')(x))
     return x
+
+
+def max_pool(x: jax.Array, impl: str = 'slices', window: int = 3, stride: int = 2):
+  """AlexNet's overlapping max-pooling (3 x 3, stride 2, VALID) of [B, H, W, C] maps.
+
+  'slices' takes the maximum of strided slices, rows then columns: the same values as
+  'window' (`nn.max_pool`, XLA's reduce_window), but its gradient is elementwise selects
+  and pads that fuse, where reduce_window's is a select-and-scatter (2-3x slower on the
+  CPU in a train step's pools). Where a window holds several equal maxima 'slices'
+  shares the gradient among them and 'window' gives it to the first: both are gradients.
+  """
+  if impl == 'window':
+    return nn.max_pool(x, (window, window), (stride, stride))
+  if impl != 'slices':
+    raise ValueError(f"model.pool={impl!r}: choose 'slices' or 'window'")
+  for axis in (1, 2):
+    n = (x.shape[axis] - window) // stride + 1
+    parts = [jax.lax.slice_in_dim(x, k, k + stride * (n - 1) + 1, stride, axis)
+             for k in range(window)]
+    x = functools.reduce(jnp.maximum, parts)
+  return x
 
 
 def keypoints(maps: jax.Array, scale: jax.Array) -> jax.Array:
@@ -168,6 +191,8 @@ def check_config(config: ml_collections.ConfigDict) -> None:
   if config.model.get('local_heads') and config.model.feature_dim:
     raise ValueError('model.local_heads needs model.feature_dim=0 (the heads read the '
                      'flattened conv5 map that x_t then is)')
+  if config.model.get('pool', 'slices') not in ('slices', 'window'):
+    raise ValueError(f"model.pool={config.model.pool!r}: choose 'slices' or 'window'")
 
 
 def feature_map_shape(config: ml_collections.ConfigDict) -> tuple[int, int, int]:
@@ -191,7 +216,7 @@ class PokeModel(nn.Module):
     self.encoder = Encoder(tuple(c.encoder.features), c.encoder.conv1_kernel,
                            c.encoder.conv1_stride, c.encoder.conv2_kernel,
                            tuple(c.encoder.pools), c.feature_dim, c.get('keypoints', 0),
-                           dtype)
+                           dtype, c.get('pool', 'slices'))
     d = self.config.data
     check_config(self.config)
     self.inverse = InverseModel(d.location_grid ** 2, d.angle_bins, d.length_bins + 1,
