@@ -60,3 +60,10 @@ def test_benchmark_rejects_bad_sizes(flag):
   result = _run('benchmark', TINY, flag)
   assert result.returncode == 1
   assert _error_lines(result) == ['error: --batch and --repeats must be positive']
+
+
+def test_write_benchmark_writes_every_pair():
+  result = _run('benchmark', TINY, '--only=write', '--batch=30', '--sizes=32')
+  assert result.returncode == 0, result.stderr[-2000:]
+  [line] = [l for l in result.stdout.splitlines() if l.startswith('image: 32x32')]
+  assert 'pairs: 30,' in line and float(line.rsplit('pairs_per_s: ', 1)[1].replace(',', '')) > 0

@@ -8,6 +8,8 @@ pokes/s, and rendered images/s (`jit(vmap(render))`), on whatever device JAX pic
 data: dataset-synthesis pairs/s including both images and labels (`Collector.episodes`,
 no disk writes), for each physics backend at 64x64 and 227x227 (`--backends`, `--sizes`).
 train: training samples/s and model FLOPs utilization of `train_step`.
+write: TFDS writes of dataset pairs/s (`--batch` canned pairs of each `--sizes` image
+size through the dataset builder, no physics): what `generate` adds to synthesis.
 eval: closed-loop episodes/s of the `greedy` planner (`--batch` episodes of up to
 `eval.max_pokes` pokes in one jit(vmap(episode)) call) on `near` tasks.
 Compile time is reported separately and excluded from the rates.
@@ -26,7 +28,7 @@ from poke_jax.experiments import cli
 from poke_jax.sim import probes
 from poke_jax.sim import world as world_lib
 
-BENCHMARKS = ('world', 'data', 'train', 'eval')
+BENCHMARKS = ('world', 'data', 'write', 'train', 'eval')
 
 cli.define_flags()
 flags.DEFINE_enum('only', 'world', BENCHMARKS, 'Which benchmark to run.')
@@ -96,6 +98,45 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
   impl = {'mjx_impl': collector.world.impl} if backend == 'mjx' else {}
   return {'backend': backend, **impl, 'image': f'{size}x{size}', 'episodes per batch': batch,
           'first batch s incl. compile': first, 'pairs_per_s': pairs / seconds}
+
+
+def benchmark_write(config, size: int, pairs: int) -> dict:
+  """Times `PokeDataset.download_and_prepare` on `pairs` canned pairs (all splits) of
+  `size` x `size` images: TFDS's serialization, shuffling and array_record writes."""
+  import tempfile  # pylint: disable=g-import-not-at-top
+  from poke_jax.data import dataset  # pylint: disable=g-import-not-at-top
+  config = config.copy_and_resolve_references()
+  with config.unlocked():
+    config.render.height = config.render.width = size
+    config.data.num_pokes = pairs
+  k, per_episode = config.sim.num_objects, config.data.pokes_per_episode
+  rng = np.random.default_rng(0)
+  image = rng.integers(0, 256, (size, size, 3), dtype=np.uint8)
+  f32 = lambda *shape: rng.standard_normal(shape).astype(np.float32)
+
+  def canned(splits):
+    """Stands in for `PokeDataset._simulate`: every pair the same but for its keys."""
+    for split, ids in splits.items():
+      for episode in ids:
+        for step in range(per_episode):
+          yield split, f'{episode}_{step}', dict(
+              image_before=image, image_after=image, location_bin=np.int32(7),
+              angle_bin=np.int32(3), length_bin=np.int32(2), no_poke=False,
+              poke=f32(4), poke_pixel=f32(2), object_pos_before=f32(k, 3),
+              object_pos_after=f32(k, 3), object_quat_before=f32(k, 4),
+              object_quat_after=f32(k, 4), object_id=np.arange(k, dtype=np.int32),
+              object_mask=np.ones(k, bool), episode_id=np.int64(episode),
+              step=np.int32(step), pool=np.int32(0))
+
+  with tempfile.TemporaryDirectory() as data_dir:
+    builder = dataset.builder(config, data_dir)
+    builder._simulate = canned   # pylint: disable=protected-access
+    start = time.perf_counter()
+    builder.download_and_prepare()
+    seconds = time.perf_counter() - start
+    written = sum(s.num_examples for s in builder.info.splits.values())
+  return {'image': f'{size}x{size}', 'pairs': written, 'seconds': seconds,
+          'pairs_per_s': written / seconds}
 
 
 def benchmark_eval(config, batch: int, repeats: int, planner: str = 'greedy') -> dict:
@@ -205,6 +246,14 @@ def main(argv):
     print(f'eval benchmark: variant={config.variant} batch={FLAGS.batch} '
           f'device={jax.devices()[0]}')
     results = benchmark_eval(config, FLAGS.batch, FLAGS.repeats)
+  elif FLAGS.only == 'write':
+    print(f'write benchmark: variant={config.variant} pairs={FLAGS.batch} '
+          f'(TFDS array_record, no physics)')
+    for size in FLAGS.sizes:
+      results = benchmark_write(config, int(size), FLAGS.batch)
+      print(', '.join(f'{k}: {v:,.1f}' if isinstance(v, float) else f'{k}: {v}'
+                      for k, v in results.items()), flush=True)
+    return
   elif FLAGS.only == 'data':
     print(f'data benchmark: variant={config.variant} batch={FLAGS.batch} episodes x '
           f'{config.data.pokes_per_episode} pokes, device={jax.devices()[0]}')
