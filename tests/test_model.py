@@ -92,3 +92,15 @@ def test_model_options_train_and_decode():
                                           method=poke_model.PokeModel.decode)
   assert loc.shape == ang.shape == length.shape == (4,)
   np.testing.assert_allclose(np.asarray(probs[1]).sum(-1), 1.0, rtol=1e-5)
+
+
+def test_slices_pool_matches_reduce_window():
+  """`max_pool`'s strided slices: the values of nn.max_pool and, without ties, its gradient."""
+  x = jax.random.normal(jax.random.key(0), (2, 13, 15, 4))   # Odd sizes: VALID windows.
+  a, b = (poke_model.max_pool(x, impl) for impl in ('window', 'slices'))
+  assert a.shape == (2, 6, 7, 4)
+  np.testing.assert_array_equal(a, b)
+  w = jax.random.normal(jax.random.key(1), a.shape)
+  grads = [jax.grad(lambda x: jnp.sum(poke_model.max_pool(x, impl) * w))(x)
+           for impl in ('window', 'slices')]
+  np.testing.assert_allclose(grads[0], grads[1], rtol=1e-6, atol=1e-6)
