@@ -254,7 +254,6 @@ def generate(config, data_dir: pathlib.Path) -> str:
     where = f'{impl}, {jax.local_device_count() if impl == "jax" else 1} device(s)'
   else:
     where = f'{config.data.num_threads or os.cpu_count()} thread(s)'
-
   return f'[{backend}, {where}] ' + b.stats.summary(seconds, total)
 
 

@@ -233,6 +233,11 @@ def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float
   return out
 
 
+def _one_line(results: dict) -> str:
+  return ', '.join(f'{k}: {v:,.1f}' if isinstance(v, float) else f'{k}: {v}'
+                   for k, v in results.items())
+
+
 def main(argv):
   del argv
   if FLAGS.batch <= 0 or FLAGS.repeats <= 0:
@@ -251,8 +256,7 @@ def main(argv):
           f'(TFDS array_record, no physics)')
     for size in FLAGS.sizes:
       results = benchmark_write(config, int(size), FLAGS.batch)
-      print(', '.join(f'{k}: {v:,.1f}' if isinstance(v, float) else f'{k}: {v}'
-                      for k, v in results.items()), flush=True)
+      print(_one_line(results), flush=True)
     return
   elif FLAGS.only == 'data':
     print(f'data benchmark: variant={config.variant} batch={FLAGS.batch} episodes x '
@@ -260,8 +264,7 @@ def main(argv):
     for backend in FLAGS.backends:
       for size in FLAGS.sizes:
         results = benchmark_data(config, backend, int(size), FLAGS.batch, FLAGS.repeats)
-        print(', '.join(f'{k}: {v:,.1f}' if isinstance(v, float) else f'{k}: {v}'
-                        for k, v in results.items()), flush=True)
+        print(_one_line(results), flush=True)
     return
   else:
     print(f'world benchmark: variant={config.variant} pool={FLAGS.pool} batch={FLAGS.batch} '

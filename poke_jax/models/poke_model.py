@@ -65,6 +65,9 @@ class Encoder(nn.Module):
     return x
 
 
+POOLS = ('slices', 'window')   # `max_pool`'s implementations (model.pool).
+
+
 def max_pool(x: jax.Array, impl: str = 'slices', window: int = 3, stride: int = 2):
   """AlexNet's overlapping max-pooling (3 x 3, stride 2, VALID) of [B, H, W, C] maps.
 
@@ -74,10 +77,10 @@ def max_pool(x: jax.Array, impl: str = 'slices', window: int = 3, stride: int = 
   CPU in a train step's pools). Where a window holds several equal maxima 'slices'
   shares the gradient among them and 'window' gives it to the first: both are gradients.
   """
+  if impl not in POOLS:
+    raise ValueError(f'model.pool={impl!r}: choose one of {POOLS}')
   if impl == 'window':
     return nn.max_pool(x, (window, window), (stride, stride))
-  if impl != 'slices':
-    raise ValueError(f"model.pool={impl!r}: choose 'slices' or 'window'")
   for axis in (1, 2):
     n = (x.shape[axis] - window) // stride + 1
     parts = [jax.lax.slice_in_dim(x, k, k + stride * (n - 1) + 1, stride, axis)
@@ -191,8 +194,8 @@ def check_config(config: ml_collections.ConfigDict) -> None:
   if config.model.get('local_heads') and config.model.feature_dim:
     raise ValueError('model.local_heads needs model.feature_dim=0 (the heads read the '
                      'flattened conv5 map that x_t then is)')
-  if config.model.get('pool', 'slices') not in ('slices', 'window'):
-    raise ValueError(f"model.pool={config.model.pool!r}: choose 'slices' or 'window'")
+  if config.model.get('pool', 'slices') not in POOLS:
+    raise ValueError(f'model.pool={config.model.pool!r}: choose one of {POOLS}')
 
 
 def feature_map_shape(config: ml_collections.ConfigDict) -> tuple[int, int, int]:
