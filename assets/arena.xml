@@ -68,8 +68,12 @@
     <geom name="wall_py_look" class="visual" type="box" pos="0 0.32 0.04" size="0.3 0.02 0.04" material="wall_wood"/>
     <geom name="wall_ny_look" class="visual" type="box" pos="0 -0.32 0.04" size="0.3 0.02 0.04" material="wall_wood"/>
 
-    <!-- Kinect-like RGB-D camera on the robot's head mast, looking down at the arena. -->
-    <camera name="kinect" pos="0 -0.36 0.95" xyaxes="1 0 0 0 0.94 0.342" fovy="42"/>
+    <!-- Kinect-like RGB-D camera on a boom from the robot's head mast, looking straight down
+         at the arena, which fills its view: 0.33 m either side of the centre at the table. -->
+    <camera name="kinect" pos="0 0 1.0" xyaxes="1 0 0 0 1 0" fovy="36.53"/>
+    <!-- An oblique view from the head mast, as the paper's Kinect saw its table: the arena
+         fills about 80% of its width, less at the far side (render.camera=kinect_oblique). -->
+    <camera name="kinect_oblique" pos="0 -0.36 0.95" xyaxes="1 0 0 0 0.94 0.342" fovy="42"/>
     <camera name="overview" pos="1.45 -1.55 1.05" xyaxes="0.73 0.683 0 -0.27 0.29 0.918" fovy="50"/>
 
     <!-- Baxter-style robot: scenery only, outside the Kinect's view. -->
@@ -79,7 +83,8 @@
       <geom name="torso" class="robot" type="box" pos="0 0 0.28" size="0.16 0.12 0.24"/>
       <geom name="shoulders" class="robot" type="capsule" fromto="-0.24 0 0.5 0.24 0 0.5" size="0.07"/>
       <geom name="mast" class="robot" type="capsule" fromto="0 0.05 0.52 0 0.34 0.95" size="0.02" material="baxter_dark"/>
-      <geom name="kinect_box" class="robot" type="box" pos="0 0.39 0.99" size="0.12 0.03 0.025" material="baxter_dark"/>
+      <geom name="camera_boom" class="robot" type="capsule" fromto="0 0.34 0.95 0 0.78 1.07" size="0.015" material="baxter_dark"/>
+      <geom name="kinect_box" class="robot" type="box" pos="0 0.78 1.05" size="0.12 0.03 0.025" material="baxter_dark"/>
       <geom name="head_screen" class="robot" type="box" pos="0 0.1 0.72" size="0.11 0.02 0.08" material="baxter_dark"/>
       <geom name="right_upper_arm" class="robot" type="capsule" fromto="0.24 0 0.5 0.33 0.2 0.62" size="0.055"/>
       <geom name="right_forearm" class="robot" type="capsule" fromto="0.33 0.2 0.62 0.12 0.2 0.75" size="0.045"/>

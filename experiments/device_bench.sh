@@ -9,7 +9,9 @@
 # pairs/s on 1, 2, 4 and 8 GPUs, weak scaling: per-GPU batch fixed), sweep (training choices
 # of the default model: validation accuracies of the runs in $SWEEP, see experiments/sweep.py),
 # torch (experiments/torch_compare.py: the paper model's step in PyTorch, in the image,
-# between JAX's with model.pool=slices and =window).
+# between JAX's with model.pool=slices and =window), poker (the gpu variant's runs of $POKER
+# on 100K pokes, evaluated in closed loop beside blob and random), framing (camera framing
+# and image size: validation accuracy per head at the main job's scale).
 # MJX's Warp kernels (data.mjx_impl=auto picks them on a GPU) need warp-lang, which travels
 # in two parts over two calls to one warm machine (experiments/pack_warp.sh; carry
 # [".whl", ".wparts/0"] first, then [".wparts/1"]): the parts gather in /tmp/wparts and
@@ -68,6 +70,34 @@ for part in "$@"; do
       python3 -c 'import torch; print("torch", torch.__version__)' && python3 experiments/torch_compare.py --steps 50
       bench --only train --config=poke_jax/configs/default.py:paper --config.model.pool=window \
         | grep -E 'variant|samples_per_s|mfu';;
+    poker) # A learned poker at the paper's scale: $PAIRS pokes (default the gpu variant's
+      # 100K) generated with the C engine on the host's cores (rendered on the GPU), then the
+      # runs of $POKER (experiments/sweep.py syntax) of the gpu variant, each evaluated in
+      # closed loop on near, far and single over all object pools with $EPISODES tasks a
+      # suite, beside the $BASELINES (default blob,random); JSON lines in $OUT/poker.jsonl, the
+      # runs' metrics.jsonl and eval/metrics.json in $OUT/poker_runs.tar.gz.
+      out=${OUT:-/tmp}; pairs=${PAIRS:-100000}
+      python3 -m poke_jax.experiments.generate --workdir /tmp/gpu$pairs \
+        --config=poke_jax/configs/default.py:gpu --config.data.backend=mujoco \
+        --config.data.num_pokes=$pairs 2>&1 | tail -1 | filter | tee -a "$out/poker.jsonl"
+      python3 experiments/sweep.py --variant gpu --data_dir /tmp/gpu$pairs/data \
+        --out /tmp/poker$pairs --evaluate near,far,single --episodes ${EPISODES:-64} \
+        --baselines "${BASELINES-blob,random}" ${POKER:-joint} 2>&1 | grep '^{' | tee -a "$out/poker.jsonl"
+      (cd /tmp && tar czf "$out/poker_runs.tar.gz" $(cd /tmp && ls -d poker$pairs/*/metrics.jsonl \
+        poker$pairs/*/eval/metrics.json poker$pairs/baselines/metrics.json 2>/dev/null));;
+    framing) # Camera framing and image size at the main job's scale (15K pokes, 1,000
+      # steps of the default config): a dataset and a training run per "camera size conv1
+      # kernel stride" of $FRAMINGS; validation per head in $OUT/framing.jsonl.
+      out=${OUT:-/tmp}
+      for spec in ${FRAMINGS:-kinect,64,5,2 kinect_oblique,64,5,2 kinect,96,7,3}; do
+        IFS=, read -r cam size kernel stride <<< "$spec"
+        python3 -m poke_jax.experiments.generate --workdir /tmp/f_${cam}_$size \
+          --config.data.backend=mujoco --config.render.camera=$cam \
+          --config.render.height=$size --config.render.width=$size 2>&1 | tail -1 | filter
+        python3 experiments/sweep.py --data_dir /tmp/f_${cam}_$size/data --out /tmp/framing \
+          "${cam}_$size:render.camera=$cam,render.height=$size,render.width=$size,model.encoder.conv1_kernel=$kernel,model.encoder.conv1_stride=$stride" \
+          2>&1 | grep '^{' | tee -a "$out/framing.jsonl"
+      done;;
     generate) python3 -m poke_jax.experiments.generate --workdir /tmp/gen --config.data.backend=mjx \
         --config.data.num_pokes=100000 --config.data.batch_size=8192 2>&1 | tail -2 | filter;;
   esac

@@ -156,12 +156,21 @@ def test_dataset_pairs_chain_and_no_pokes(tiny_dataset):
                                     by_step[episode, step + 1]['object_pos_before'])
       chained += 1
   assert chained == len(examples) - len({e['episode_id'] for e in examples})
+  shift = lambda e: collect.largest_shift(e['object_pos_before'][None],
+                                          e['object_pos_after'][None], e['object_mask'][None])[0]
+  tolerance = config.data.no_poke_distance
   no_pokes = [e for e in examples if e['no_poke']]
   assert no_pokes, 'tiny config should produce some no-poke pairs'
-  for e in no_pokes:
-    assert e['length_bin'] == config.data.length_bins
-    np.testing.assert_array_equal(e['image_before'], e['image_after'])
+  for e in no_pokes:   # Nothing moved as far as the tolerance: the scene matches.
+    assert e['length_bin'] == config.data.length_bins and shift(e) < tolerance
+  skipped = [e for e in examples if not e['executed']]
+  assert skipped and all(e['no_poke'] for e in skipped)
+  # Most steps that poke nothing place the scene again, slightly moved: not the same image.
+  replaced = [e for e in skipped if shift(e) > 0]
+  assert len(replaced) >= len(skipped) / 2
+  assert all(np.any(e['image_before'] != e['image_after']) for e in replaced)
   pokes = [e for e in examples if not e['no_poke']]
+  assert pokes and all(e['executed'] and shift(e) >= tolerance for e in pokes)
   assert all(0 <= e['length_bin'] < config.data.length_bins for e in pokes)
   assert all(0 <= e['location_bin'] < 400 and 0 <= e['angle_bin'] < 36 for e in pokes)
   for e in examples:

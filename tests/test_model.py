@@ -6,6 +6,7 @@ import numpy as np
 
 from poke_jax.configs import default
 from poke_jax.data import labels
+from poke_jax.models import losses
 from poke_jax.models import poke_model
 from poke_jax.training import augment
 from poke_jax.training import trainer
@@ -104,3 +105,33 @@ def test_slices_pool_matches_reduce_window():
   grads = [jax.grad(lambda x: jnp.sum(poke_model.max_pool(x, impl) * w))(x)
            for impl in ('window', 'slices')]
   np.testing.assert_allclose(grads[0], grads[1], rtol=1e-6, atol=1e-6)
+
+
+def test_forward_loss_is_the_l1_distance_over_features():
+  """L_fwd sums |predicted - encoded| over the feature vector, averages over the batch and
+  measures it in units of the encoded features' mean length; lambda weighs it into the
+  loss, and lambda = 0 is the inverse-only loss."""
+  config = default.get_config('tiny')
+  state = trainer.create_train_state(config, jax.random.PRNGKey(0))
+  rng = np.random.default_rng(0)
+  batch = trainer.dummy_batch(config, 4)
+  batch['image_before'] = jnp.asarray(rng.integers(0, 256, batch['image_before'].shape), jnp.uint8)
+  batch['image_after'] = jnp.asarray(rng.integers(0, 256, batch['image_after'].shape), jnp.uint8)
+  model = poke_model.PokeModel(config)
+  _, metrics = losses.joint_loss(state.params, model, batch, config)
+  u = losses.normalize_poke(batch['poke'], config)
+  _, x_next, x_pred, _ = model.apply({'params': state.params}, batch['image_before'],
+                                     batch['image_after'], batch['location_bin'],
+                                     batch['angle_bin'], u)
+  x_pred, x_next = np.asarray(x_pred, np.float64), np.asarray(x_next, np.float64)
+  expected = (np.mean(np.sum(np.abs(x_pred - x_next), -1))
+              / np.mean(np.linalg.norm(x_next, axis=-1)))
+  np.testing.assert_allclose(float(metrics['forward_loss']), expected, rtol=1e-5)
+  np.testing.assert_allclose(float(metrics['forward_term']),
+                             config.model.fwd_weight * expected, rtol=1e-5)
+  np.testing.assert_allclose(float(metrics['loss']),
+                             float(metrics['inverse_loss'] + metrics['forward_term']), rtol=1e-6)
+  with config.unlocked():
+    config.model.fwd_weight = 0.0
+  _, inverse_only = losses.joint_loss(state.params, model, batch, config)
+  assert float(inverse_only['loss']) == float(inverse_only['inverse_loss'])

@@ -72,9 +72,13 @@ def test_metrics_and_pictures_are_written(evaluation):
   for suite in stored.values():
     assert set(suite) == set(PLANNERS)
     for r in suite.values():
-      assert r['num_episodes'] == 2
+      assert r['num_episodes'] == 2 and sum(r['pokes_histogram']) == 2
       for m in metrics.METRICS:
-        assert set(r[m]) == {'mean', 'ci95'} and np.isfinite(r[m]['mean'])
+        assert set(r[m]) == {'mean', 'mean_ci', 'median', 'median_ci'}
+        assert np.isfinite(r[m]['mean']) and len(r['episodes'][m]) == 2
+      names = r['episodes']['object']
+      assert sum(o['num_episodes'] for o in r['per_object'].values()) == 2
+      assert set(r['per_object']) == set(names)
   for name in ('relative_location_error.png', 'pose_error.png', 'episodes/near_greedy_0.png',
                'episodes/far_blob_0.mp4'):
     assert (out / name).stat().st_size > 1000, name
@@ -98,12 +102,57 @@ def test_forward_search_runs_and_stops_or_pokes(eval_config):
 def test_metrics_fold_axes():
   traj = dict(goal_pos=np.zeros((2, 3)), start_pos=np.array([[0.1, 0, 0], [0.2, 0, 0]]),
               final_pos=np.array([[0.01, 0, 0], [0.2, 0, 0]]), num_pokes=np.array([3, 10]),
-              goal_quat=np.tile([1.0, 0, 0, 0], (2, 1)),
+              goal_quat=np.tile([1.0, 0, 0, 0], (2, 1)), budget=np.array([10, 10]),
               final_quat=np.array([[0.0, 0, 0, 1.0], [np.cos(0.4), 0, 0, np.sin(0.4)]]))
   m = metrics.episode_metrics(traj, np.array([True, False]), 0.03)
   np.testing.assert_allclose(m['relative_location_error'], [0.1, 1.0])
   np.testing.assert_allclose(m['pose_error_deg'], [0.0, 90 - np.degrees(0.8)], atol=1e-4)
   np.testing.assert_allclose(m['success_rate'], [1.0, 0.0])
+  np.testing.assert_allclose(m['stopped'], [1.0, 0.0])
+  summary = metrics.summarize(m, ['cube', 'can'])
+  assert summary['stopped_when_solved'] == dict(rate=1.0, solved=1)
+  assert summary['pokes_histogram'][3] == 1 and summary['pokes_histogram'][10] == 1
+  assert summary['per_object']['can']['relative_location_error']['mean'] == 1.0
+
+
+def test_bootstrap_intervals_cover_the_statistic_and_are_seeded():
+  values = np.random.default_rng(1).lognormal(0.0, 1.0, 64)   # Heavy-tailed, as errors are.
+  d = metrics.describe(values)
+  assert d['mean_ci'][0] < d['mean'] < d['mean_ci'][1]
+  assert d['median_ci'][0] <= d['median'] <= d['median_ci'][1]
+  assert d['median'] < d['mean']
+  assert metrics.describe(values) == d
+  assert metrics.bootstrap_ci(np.full(8, 0.5)) == (0.5, 0.5)
+  assert np.isnan(metrics.bootstrap_ci(np.ones(1))[0])
+  # Wider for fewer episodes of the same spread.
+  narrow, wide = metrics.bootstrap_ci(values), metrics.bootstrap_ci(values[:8])
+  assert wide[1] - wide[0] > narrow[1] - narrow[0]
+
+
+def test_suites_spread_over_the_object_pools():
+  config = default.get_config('default')
+  assert runner.suite_pools(config, 'near') == (0, 1, 2, 3)
+  assert runner.suite_pools(config, 'novel') == (0,)        # Four held-out objects, one pool.
+  with config.unlocked():
+    config.eval.pools = '1,3'
+  assert runner.suite_pools(config, 'far') == (1, 3)
+  assert runner.suite_pools(config, 'novel') == (0,)
+  with config.unlocked():
+    config.eval.pools = 'some'
+  with pytest.raises(ValueError, match='eval.pools'):
+    runner.suite_pools(config, 'near')
+
+
+def test_single_poke_suite_allows_one_poke(eval_config):
+  world = runner.suite_world(eval_config, 'single')
+  tasks = tasks_lib.make_suite(world, 'single', 2, seed=0, max_poke=0.12, max_pokes=8)
+  assert np.all(np.asarray(tasks.budget) == 1)
+  assert np.all(tasks_lib.elongation(world)[np.asarray(tasks.target)] > 1.5)
+  params = planners.dummy_params(eval_config)
+  for name in ('oracle', 'random', 'blob'):
+    traj = episodes.run(world, name, eval_config, params, tasks)
+    assert np.all(traj['num_pokes'] <= 1), name
+  assert np.all(traj['num_pokes'] == 1)     # blob pokes near goals: they are over 1 cm off.
 
 
 def test_missing_or_incompatible_checkpoints_name_the_workdir(tmp_path, eval_config):

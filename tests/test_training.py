@@ -43,8 +43,12 @@ def test_short_run_logs_checkpoints_and_evaluates(tiny_dataset, tmp_path):
   assert [r['step'] for r in train_rows] == list(range(2, 7, 2))
   assert all(np.isfinite(r['loss']) for r in rows)
   assert any(r.get('split') == 'validation' for r in rows)
-  for head in ('location_acc', 'angle_acc', 'length_acc', 'forward_l1', 'loss'):
+  for head in ('location_acc', 'angle_acc', 'length_acc', 'forward_loss', 'loss',
+               'no_poke_recall'):
     assert head in summary['validation']
+  for r in train_rows:   # L_inv and lambda L_fwd side by side, summing to the loss.
+    assert r['forward_term'] == pytest.approx(config.model.fwd_weight * r['forward_loss'])
+    assert r['loss'] == pytest.approx(r['inverse_loss'] + r['forward_term'], rel=1e-5)
   assert json.loads((tmp_path / 'config.json').read_text())['train']['num_steps'] == 6
   assert list((tmp_path / 'tensorboard').iterdir())
   steps = sorted(int(p.name) for p in (tmp_path / 'checkpoints').iterdir() if p.name.isdigit())

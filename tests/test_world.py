@@ -77,3 +77,24 @@ def test_bad_world_config_is_a_clear_error():
   config = default.get_config('tiny')
   with pytest.raises(ValueError, match='pool 3 does not exist'):
     world_lib.PokeWorld(config.sim, config.render, pool=3)
+
+
+def test_jittered_layout_moves_each_object_a_little(world, rollout):
+  """The layout of a no-poke pair's second scene: every object within the radius of where
+  it stood and turned within the bound; a knocked-over object refuses the jitter."""
+  state = jax.tree_util.tree_map(lambda x: x[0], rollout[0])
+  qpos = state.data.qpos
+  radius, turn = 0.015, 0.5
+  xy, yaw, upright = jax.jit(world.jittered_layout, static_argnums=(2, 3))(
+      qpos, jax.random.key(3), radius, turn)
+  idx = world.qpos_adr[:, None]
+  shift = np.linalg.norm(np.asarray(xy) - np.asarray(qpos[idx + np.arange(2)]), axis=-1)
+  assert np.all(shift <= radius + 1e-6) and np.any(shift > 0)
+  heading = world_lib.yaw_from_quat(qpos[idx + 3 + np.arange(4)])
+  turned = np.angle(np.exp(1j * (np.asarray(yaw) - np.asarray(heading))))
+  assert np.all(np.abs(turned) <= turn + 1e-6)
+  assert bool(upright)
+  slot = int(np.argmax(np.asarray(state.object_mask)))
+  tipped = qpos.at[world.qpos_adr[slot] + 3 + np.arange(4)].set(
+      jnp.array([np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]))   # On its side.
+  assert not bool(world.jittered_layout(tipped, jax.random.key(3), radius, turn)[2])

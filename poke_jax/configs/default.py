@@ -5,6 +5,8 @@ Variants:
   tiny: a small pool and short pokes for tests.
   paper: the paper's setting: 227 x 227 images, AlexNet's five convolutions, 100K pokes,
     batch 256, bf16 compute.
+  gpu: the default model trained at the paper's scale on one GPU: 100K pokes, batch 256,
+    8,000 steps (20 epochs).
 """
 
 import ml_collections
@@ -63,7 +65,15 @@ def data_config() -> ml_collections.ConfigDict:
       test_fraction=0.05,
       batch_size=256,               # Episodes simulated together.
       num_threads=0,                # C engine threads (0: all cores).
-      no_poke_fraction=0.05,        # Steps that execute nothing, labelled no_poke.
+      # 'No poke' (the 11th length bin) labels pairs in which no object moved
+      # no_poke_distance (m) or more: half eval.success_distance, so that a planner that
+      # stops on it stops well inside the goal's tolerance. A no_poke_fraction of steps
+      # pokes nothing and shows the scene placed again, objects shifted by less than that
+      # distance and turned by up to no_poke_turn (rad). 0 m: only steps that pokes
+      # nothing, their two images identical.
+      no_poke_fraction=0.1,
+      no_poke_distance=0.015,
+      no_poke_turn=0.5,
       moved_threshold=0.01,         # m: a poke "moved" something if an object moved this far.
       location_grid=20,             # Label bins, as in the paper.
       angle_bins=36,
@@ -118,11 +128,11 @@ def train_config() -> ml_collections.ConfigDict:
 def eval_config() -> ml_collections.ConfigDict:
   """Closed-loop evaluation (`python -m poke_jax.experiments.evaluate`)."""
   return ml_collections.ConfigDict(dict(
-      suites=('near', 'far', 'pose', 'novel', 'distractors', 'obstacle'),
+      suites=('near', 'far', 'single', 'pose', 'novel', 'distractors', 'obstacle'),
       planners=('greedy', 'forward_search', 'blob', 'random', 'oracle'),
-      num_episodes=32,              # Tasks per suite (the same for every planner).
+      num_episodes=64,              # Tasks per suite (the same for every planner).
       max_pokes=10,
-      pool=0,                       # Object pool of each suite's world.
+      pools='all',                  # Object pools the tasks spread over ('all' or '0,2').
       seed=0,
       success_distance=0.03,        # m: an episode succeeds if the object ends this close.
       oracle_stop=0.01,             # m: the oracle and blob planners stop this close.
@@ -199,7 +209,17 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.train.num_steps = 20000
     config.train.learning_rate = 1e-4
     config.data.num_pokes = 100_000
+  elif variant == 'gpu':
+    config.data.num_pokes = 100_000
+    config.data.batch_size = 1024
+    config.train.batch_size = 256
+    config.train.eval_batch_size = 256
+    config.train.num_steps = 8000
+    config.train.warmup_steps = 200
+    config.train.log_every = 100
+    config.train.eval_every = 1000
+    config.train.checkpoint_every = 1000
   else:
-    raise ValueError(f'unknown config variant {variant!r}: choose default, tiny or paper')
+    raise ValueError(f'unknown config variant {variant!r}: choose default, tiny, paper or gpu')
   config.lock()
   return config

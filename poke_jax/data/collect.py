@@ -4,8 +4,18 @@ Each episode is a fresh scene (`PokeWorld.reset`) followed by `pokes_per_episode
 each after-image being the next before-image. The poke point p is drawn uniformly among
 the pixels that show an object (the rendered segmentation plays the Kinect point cloud's
 part), p itself is where that pixel's ray meets the object, theta is uniform in
-[0, 2 pi) and the length uniform in `sim.poke_length`. A `data.no_poke_fraction` of the
-steps executes nothing: after-image = before-image, length bin `no_poke`.
+[0, 2 pi) and the length uniform in `sim.poke_length`.
+
+*No poke* means "the scene already matches": a pair is labelled no-poke (length bin
+`no_poke`) when no object of the after-image is `data.no_poke_distance` or more from where
+it stood in the before-image, so that a planner learns to stop when its current image
+matches the goal image within that distance, not only when the two are identical (a
+simulated goal never is). Two kinds of pairs carry the label: a `data.no_poke_fraction`
+of steps executes no poke and instead shows the same scene placed again with every object
+shifted by less than `data.no_poke_distance` and turned by up to `data.no_poke_turn`, then
+settled (or, where an object lies knocked over or the settled scene strays that far, the
+very same image twice); and executed pokes that moved no object that far (the finger
+missed or barely touched), whose images show no poke-sized change either.
 
 Backends: `mjx` (MJX under jit(vmap), for GPUs; the batch of worlds is sharded over all
 local devices) and `mujoco` (the C engine through `CpuPhysics`, for CPUs); both render
@@ -71,25 +81,46 @@ def keep_where(skip, old, new):
       old, new)
 
 
+def largest_shift(pos_a: np.ndarray, pos_b: np.ndarray, mask: np.ndarray) -> np.ndarray:
+  """Per world [B], the largest distance on the table plane between the positions
+  [B, N, 3] of a present object (mask [B, N]) in two states."""
+  shift = np.linalg.norm(np.asarray(pos_b)[..., :2] - np.asarray(pos_a)[..., :2], axis=-1)
+  return np.max(np.where(mask, shift, 0.0), axis=-1)
+
+
 class _MjxBackend:
   """MJX on batches of worlds. With the 'jax' implementation the worlds are sharded over the
   local devices (computation follows the sharding of the reset keys and the actions;
   batches are padded to a multiple of the device count by `Collector`); Warp's kernels run
-  on the first device."""
+  on the first device. Scenes are set up by one jitted `place` (reset samples layouts for
+  it), so that one settling program is compiled per pool."""
 
   def __init__(self, world):
     self.world = world
     self.fns = probes.batched(world)
+    self._sample_scene = jax.jit(jax.vmap(world.sample_scene))
     devices = np.asarray(jax.local_devices() if world.impl == 'jax' else jax.local_devices()[:1])
     self.sharding = NamedSharding(Mesh(devices, ('worlds',)), P('worlds'))
     self.batch_multiple = devices.size
 
   def reset(self, keys):
-    return self.fns['reset'](jax.device_put(keys, self.sharding))
+    return self.fns['place'](*self._sample_scene(jax.device_put(keys, self.sharding)))
 
   def poke(self, state, actions, skip):
     actions, skip = jax.device_put((actions, jnp.asarray(skip)), self.sharding)
     return self.world.select(skip, state, self.fns['poke'](state, actions))
+
+  def place(self, state, where, xy, yaw):
+    """`state` with the worlds `where` [B] placed again at layouts xy [B, N, 2], yaw [B, N]."""
+    xy, yaw = jax.device_put((jnp.asarray(xy), jnp.asarray(yaw)), self.sharding)
+    return self.select(where, self.fns['place'](state.object_mask, xy, yaw), state)
+
+  def select(self, cond, a, b):
+    """Per world: `a` where cond [B] holds, else `b`."""
+    return self.world.select(jax.device_put(jnp.asarray(cond), self.sharding), a, b)
+
+  def qpos(self, state):
+    return state.data.qpos
 
   def pose(self, state):
     return tuple(np.asarray(x) for x in self.fns['pose'](state))
@@ -99,6 +130,7 @@ class _MjxBackend:
 
 
 class _CpuBackend:
+  """The C engine; pokes and placements run only for the worlds that need them."""
   batch_multiple = 1
 
   def __init__(self, world, num_threads):
@@ -107,11 +139,41 @@ class _CpuBackend:
   def reset(self, keys):
     return self.physics.reset(keys)
 
-  def poke(self, state, actions, skip):
-    new = self.physics.poke(state, actions)
-    qpos, qvel, steps = keep_where(skip, (state.qpos, state.qvel, np.zeros_like(new.num_steps)),
-                                   (new.qpos, new.qvel, new.num_steps))
+  def _update(self, state, where, fn):
+    """`state` with worlds `where` replaced by fn(sub-state of those worlds, their
+    indices). The sub-batch is padded (with repeats) to a multiple of a sixteenth of the
+    batch, so that the few jitted helpers it passes through compile for at most 16 sizes,
+    not for every count."""
+    idx = np.nonzero(where)[0]
+    qpos, qvel = state.qpos.copy(), state.qvel.copy()
+    steps = np.zeros_like(state.num_steps)
+    if len(idx):
+      step = -(-len(where) // 16)
+      padded = np.concatenate([idx, np.repeat(idx[-1:], -len(idx) % step)])
+      sub = cpu_physics.CpuState(state.qpos[padded], state.qvel[padded],
+                                 state.object_mask[padded], state.num_steps[padded])
+      new = fn(sub, padded)
+      n = len(idx)
+      qpos[idx], qvel[idx], steps[idx] = new.qpos[:n], new.qvel[:n], new.num_steps[:n]
     return cpu_physics.CpuState(qpos, qvel, state.object_mask, steps)
+
+  def poke(self, state, actions, skip):
+    actions = np.asarray(actions)
+    return self._update(state, ~np.asarray(skip),
+                        lambda sub, idx: self.physics.poke(sub, actions[idx]))
+
+  def place(self, state, where, xy, yaw):
+    xy, yaw = np.asarray(xy), np.asarray(yaw)
+    return self._update(state, np.asarray(where), lambda sub, idx: self.physics.place(
+        sub.object_mask, xy[idx], yaw[idx]))
+
+  def select(self, cond, a, b):
+    qpos, qvel, steps = keep_where(~np.asarray(cond), (b.qpos, b.qvel, b.num_steps),
+                                   (a.qpos, a.qvel, a.num_steps))
+    return cpu_physics.CpuState(qpos, qvel, a.object_mask, steps)
+
+  def qpos(self, state):
+    return state.qpos
 
   def pose(self, state):
     return self.physics.object_pose(state)
@@ -152,8 +214,11 @@ class Collector:
                   angle_bin=labels.angle_bin(self.bins, action[:, 2]),
                   length_bin=labels.length_bin(self.bins, action[:, 3]))
 
+    d = config.data
     self._render = jax.jit(render)
     self._sample = jax.jit(sample)
+    self._jitter = jax.jit(jax.vmap(lambda qpos, key: world.jittered_layout(
+        qpos, key, d.no_poke_distance, d.no_poke_turn)))
 
   def _compact(self, mask, pos, quat):
     """Present objects first, padded to num_objects: ids, mask, positions, quaternions."""
@@ -181,26 +246,38 @@ class Collector:
     frame = self._render(*self.backend.geoms(state), ep_keys, image_keys(0))
     pos, quat = self.backend.pose(state)
     mask = np.asarray(state.object_mask)
+    tolerance = cfg.data.no_poke_distance
     for step in range(cfg.data.pokes_per_episode):
-      keys = jax.vmap(lambda k: jax.random.split(jax.random.fold_in(k, step + 1)))(ep_keys)
+      keys = jax.vmap(lambda k: jax.random.split(jax.random.fold_in(k, step + 1), 3))(ep_keys)
       poke = jax.device_get(self._sample(frame, keys[:, 0]))
       skip = np.asarray(jax.vmap(jax.random.uniform)(keys[:, 1])) < cfg.data.no_poke_fraction
-      state = self.backend.poke(state, jnp.asarray(poke['action']), skip)
+      new = self.backend.poke(state, jnp.asarray(poke['action']), skip)
+      unchanged = skip.copy()      # Pairs that show the very same scene twice.
+      xy, yaw, upright = jax.device_get(self._jitter(self.backend.qpos(state), keys[:, 2]))
+      want = skip & upright & (tolerance > 0)
+      if want.any():
+        placed = self.backend.place(new, want, xy, yaw)
+        ok = want & (largest_shift(pos, self.backend.pose(placed)[0], mask) < tolerance)
+        new = self.backend.select(ok, placed, new)
+        unchanged &= ~ok
+      state = new
       after = self._render(*self.backend.geoms(state), ep_keys, image_keys(step + 1))
-      if cfg.render.noise_std > 0:  # A no-poke pair shows the very same image twice.
-        after = keep_where(skip, frame, after)
+      if cfg.render.noise_std > 0:  # A pair of the same scene shows the very same image twice.
+        after = keep_where(unchanged, frame, after)
       pos2, quat2 = self.backend.pose(state)
       ids, present, p0, q0 = self._compact(mask, pos, quat)
       _, _, p1, q1 = self._compact(mask, pos2, quat2)
       rgb0, rgb1 = np.asarray(frame.rgb), np.asarray(after.rgb)
-      length_bin = np.where(skip, self.bins.no_poke, poke['length_bin'])
+      no_poke = skip | (largest_shift(pos, pos2, mask) < tolerance)
+      length_bin = np.where(no_poke, self.bins.no_poke, poke['length_bin'])
       for b, episode in enumerate(episode_ids[:real]):
         yield dict(
             image_before=rgb0[b], image_after=rgb1[b],
             location_bin=np.int32(poke['location_bin'][b]),
             angle_bin=np.int32(poke['angle_bin'][b]),
             length_bin=np.int32(length_bin[b]),
-            no_poke=bool(skip[b]),
+            no_poke=bool(no_poke[b]),
+            executed=bool(~skip[b]),
             poke=poke['action'][b].astype(np.float32),
             poke_pixel=poke['pixel'][b].astype(np.float32),
             object_pos_before=p0[b], object_pos_after=p1[b],

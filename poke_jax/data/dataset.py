@@ -64,6 +64,7 @@ def features(config) -> tfds.features.FeaturesDict:
       'angle_bin': S(dtype=np.int32),
       'length_bin': S(dtype=np.int32),
       'no_poke': S(dtype=np.bool_),
+      'executed': S(dtype=np.bool_),
       'poke': T(shape=(4,), dtype=np.float32),
       'poke_pixel': T(shape=(2,), dtype=np.float32),
       'object_pos_before': T(shape=(k, 3), dtype=np.float32),
@@ -104,11 +105,12 @@ class Stats:
 
   def __init__(self, moved_threshold: float):
     self.threshold = moved_threshold
-    self.pokes = self.moved = 0
+    self.pokes = self.moved = self.no_poke = 0
     self.translation = self.rotation = 0.0
 
   def add(self, ex):
-    if ex['no_poke']:
+    self.no_poke += bool(ex['no_poke'])
+    if not ex['executed']:
       return
     m = ex['object_mask']
     shift = np.linalg.norm(ex['object_pos_after'] - ex['object_pos_before'], axis=-1)[m]
@@ -121,7 +123,8 @@ class Stats:
 
   def summary(self, seconds: float, total: int) -> str:
     n = max(self.pokes, 1)
-    return (f'{total} pairs ({self.pokes} pokes, {total - self.pokes} no-poke) in {seconds:.1f} s, '
+    return (f'{total} pairs ({self.pokes} pokes, {total - self.pokes} without; '
+            f'{self.no_poke} labelled no-poke) in {seconds:.1f} s, '
             f'{total / max(seconds, 1e-9):.1f} pairs/s; {100 * self.moved / n:.1f}% of pokes moved '
             f'an object > {100 * self.threshold:g} cm; per poke, most-moved object: mean '
             f'translation {100 * self.translation / n:.2f} cm, mean rotation '
@@ -131,9 +134,11 @@ class Stats:
 class PokeDataset(tfds.core.GeneratorBasedBuilder):
   """Random pokes: (image_before, image_after, poke) with labels and ground truth."""
 
-  VERSION = tfds.core.Version('1.1.0')
+  VERSION = tfds.core.Version('1.2.0')
   RELEASE_NOTES = {'1.0.0': 'First release.',
-                   '1.1.0': 'Images stored as raw bytes (were int64 lists).'}
+                   '1.1.0': 'Images stored as raw bytes (were int64 lists).',
+                   '1.2.0': "'no_poke' labels pairs in which no object moved "
+                            "data.no_poke_distance; 'executed' says whether a poke ran."}
 
   def __init__(self, poke_config: ml_collections.ConfigDict | None = None, **kwargs):
     """`poke_config` None (as from `tfds.data_source`) reads it from the built dataset."""
@@ -226,6 +231,9 @@ def validate(config) -> None:
   render_lib.check_image_size(config.render.height, config.render.width)
   if not 0 <= config.data.no_poke_fraction < 1:
     raise ValueError(f'data.no_poke_fraction={config.data.no_poke_fraction} must be in [0, 1)')
+  if config.data.no_poke_distance < 0 or config.data.no_poke_turn < 0:
+    raise ValueError(f'data.no_poke_distance={config.data.no_poke_distance} and '
+                     f'data.no_poke_turn={config.data.no_poke_turn} must not be negative')
   if not 1 <= config.sim.min_settle_steps <= config.sim.settle_steps:
     raise ValueError(f'sim.min_settle_steps={config.sim.min_settle_steps} and '
                      f'sim.settle_steps={config.sim.settle_steps} must satisfy '

@@ -27,13 +27,13 @@ def pair_grid(examples, config, columns: int = 4) -> np.ndarray:
   for ex in examples:
     before = viz.upscale(np.asarray(ex['image_before']), scale)
     after = viz.upscale(np.asarray(ex['image_after']), scale)
-    if not ex['no_poke']:
+    if ex['executed']:
       p1, p2 = (np.append(np.asarray(p), config.sim.poke_height + 0.01)
                 for p in world_lib.poke_endpoints(np.asarray(ex['poke'])))
       rc = np.asarray(renderer.project(np.stack([p1, p2])))
       before = viz.draw_arrow(before, rc[0], rc[1], scale)
       text = [f'loc {ex["location_bin"]} ang {ex["angle_bin"]} len {ex["length_bin"]}']
-    else:
+    if ex['no_poke']:
       text = [f'no poke (len {ex["length_bin"]})']
     before = viz.caption(before, text + [f'ep {ex["episode_id"]} step {ex["step"]}'])
     tiles.append(np.concatenate([before, np.full((before.shape[0], 2, 3), 255, np.uint8), after], 1))
@@ -45,7 +45,7 @@ def outcome_histograms(examples, config) -> np.ndarray:
   shift, turn, loc, ang, length = [], [], [], [], []
   for ex in examples:
     m = np.asarray(ex['object_mask'])
-    if not ex['no_poke']:
+    if ex['executed']:
       d = np.linalg.norm(np.asarray(ex['object_pos_after']) - ex['object_pos_before'], axis=-1)[m]
       dot = np.abs(np.sum(np.asarray(ex['object_quat_after']) * ex['object_quat_before'], -1))[m]
       shift.append(100 * d.max(initial=0))

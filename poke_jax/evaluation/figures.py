@@ -16,13 +16,14 @@ PALETTE = ((60, 110, 200), (230, 130, 40), (70, 170, 90), (200, 60, 60), (140, 1
 
 def bar_chart(results: dict, metric: str, title: str, height: int = 320,
               width: int = 720) -> np.ndarray:
-  """Grouped bars of `results[suite][planner][metric]` means with 95% CI whiskers."""
+  """Grouped bars of `results[suite][planner][metric]` means with whiskers over their
+  bootstrap 95% intervals, and a tick at each median."""
   suites = list(results)
   planners = list(dict.fromkeys(p for s in suites for p in results[s]))
-  values = [[results[s].get(p, {}).get(metric, {'mean': np.nan, 'ci95': np.nan})
-             for p in planners] for s in suites]
-  top_value = np.nanmax([v['mean'] + np.nan_to_num(v['ci95']) for row in values for v in row]
-                        + [1e-9])
+  missing = {'mean': np.nan, 'mean_ci': (np.nan, np.nan), 'median': np.nan}
+  values = [[results[s].get(p, {}).get(metric, missing) for p in planners] for s in suites]
+  top_value = np.nanmax([np.nanmax([v['mean'], v['mean_ci'][1], v['median']])
+                         for row in values for v in row] + [1e-9])
   out = np.full((height, width, 3), 255, np.uint8)
   top, bottom, left, right = 40, height - 40, 50, width - 10
   cv2.putText(out, title, (left, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
@@ -41,10 +42,11 @@ def bar_chart(results: dict, metric: str, title: str, height: int = 320,
       x0 = int(x_group + j * bar)
       x1 = int(x_group + (j + 1) * bar) - 2
       cv2.rectangle(out, (x0, y(v['mean'])), (x1, bottom), PALETTE[j % len(PALETTE)], -1)
-      if np.isfinite(v['ci95']):
-        xc = (x0 + x1) // 2
-        cv2.line(out, (xc, y(v['mean'] - v['ci95'])), (xc, y(v['mean'] + v['ci95'])),
-                 (0, 0, 0), 1)
+      xc = (x0 + x1) // 2
+      if np.all(np.isfinite(v['mean_ci'])):
+        cv2.line(out, (xc, y(v['mean_ci'][0])), (xc, y(v['mean_ci'][1])), (0, 0, 0), 1)
+      if np.isfinite(v['median']):
+        cv2.line(out, (x0, y(v['median'])), (x1, y(v['median'])), (0, 0, 0), 2)
     cv2.putText(out, suite, (int(x_group), bottom + 16), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
                 (0, 0, 0), 1, cv2.LINE_AA)
   for j, planner in enumerate(planners):  # Legend.
@@ -97,11 +99,13 @@ def write_video(path: str | pathlib.Path, traj: dict, index: int, project, scale
 
 
 def table(results: dict, metrics: Sequence[str]) -> str:
-  """A text table: one row per (suite, planner), mean +- ci95 per metric."""
-  head = f'{"suite":<12}{"planner":<16}' + ''.join(f'{m:>26}' for m in metrics)
-  rows = [head]
+  """A text table: one row per (suite, planner), per metric the mean [its bootstrap 95%
+  interval] and the median."""
+  head = f'{"suite":<12}{"planner":<16}' + ''.join(f'{m:>32}' for m in metrics)
+  rows = [head, f'{"":<28}' + ''.join(f'{"mean [95% CI]   median":>32}' for _ in metrics)]
   for suite, by_planner in results.items():
     for planner, r in by_planner.items():
-      cells = ''.join(f'{r[m]["mean"]:>17.3f} +-{r[m]["ci95"]:>6.3f}' for m in metrics)
+      cells = ''.join(f'{r[m]["mean"]:>9.3f} [{r[m]["mean_ci"][0]:.3f},{r[m]["mean_ci"][1]:6.3f}]'
+                      f'{r[m]["median"]:>8.3f}' for m in metrics)
       rows.append(f'{suite:<12}{planner:<16}{cells}')
   return '\n'.join(rows)

@@ -1,19 +1,29 @@
-"""The paper's goal-reaching metrics, from ground truth, with 95% confidence intervals.
+"""The paper's goal-reaching metrics, from ground truth, with bootstrap 95% intervals.
 
 relative_location_error: final distance of the object to its goal / initial distance.
 pose_error_deg: angle between the object's major axes in the final and goal states:
   headings are compared modulo 180 deg (an axis has no direction) and modulo 90 deg for
   footprints without a long axis (squares; for round objects the figure means little).
 num_pokes: pokes executed. success: final distance below `eval.success_distance`.
+stopped: the planner stopped by itself, before its poke budget ran out.
+
+Relative errors are heavy-tailed (an object pushed away from a near goal can end several
+times as far as it began), so every summary gives the median beside the mean, each with
+a percentile bootstrap 95% interval over episodes (`bootstrap_ci`, a fixed seed, so the
+same episodes give the same interval).
 """
 
 from __future__ import annotations
+
+from typing import Sequence
 
 import numpy as np
 
 from poke_jax.sim import world as world_lib
 
-METRICS = ('relative_location_error', 'pose_error_deg', 'num_pokes', 'success_rate')
+METRICS = ('relative_location_error', 'pose_error_deg', 'num_pokes', 'success_rate',
+           'stopped')
+BOOTSTRAP_SAMPLES = 2000
 
 
 def _yaw(quat: np.ndarray) -> np.ndarray:
@@ -22,28 +32,61 @@ def _yaw(quat: np.ndarray) -> np.ndarray:
 
 def episode_metrics(traj: dict, long_axis: np.ndarray, success_distance: float) -> dict:
   """Per-episode metric arrays [B] of trajectories (see `episodes.run`); `long_axis` [B]
-  says whether each target has a major axis (else headings fold modulo 90 deg)."""
+  says whether each target has a major axis (else headings fold modulo 90 deg). A planner
+  that used fewer pokes than its episode's `budget` stopped itself."""
   goal = traj['goal_pos'][:, :2]
   initial = np.linalg.norm(traj['start_pos'][:, :2] - goal, axis=-1)
   final = np.linalg.norm(traj['final_pos'][:, :2] - goal, axis=-1)
   period = np.where(long_axis, np.pi, np.pi / 2)
   diff = np.mod(_yaw(traj['final_quat']) - _yaw(traj['goal_quat']), period)
   pose = np.degrees(np.minimum(diff, period - diff))
+  pokes = np.asarray(traj['num_pokes'], np.float64)
+  budget = np.asarray(traj['budget'], np.float64)
   return dict(relative_location_error=final / np.maximum(initial, 1e-6),
-              pose_error_deg=pose, num_pokes=np.asarray(traj['num_pokes'], np.float64),
+              pose_error_deg=pose, num_pokes=pokes,
               success_rate=(final < success_distance).astype(np.float64),
+              stopped=(pokes < budget).astype(np.float64),
               final_distance=final, initial_distance=initial)
 
 
-def mean_ci95(values: np.ndarray) -> dict:
-  """Mean and the half-width of its normal-approximation 95% confidence interval."""
+def bootstrap_ci(values: np.ndarray, statistic=np.mean, samples: int = BOOTSTRAP_SAMPLES,
+                 seed: int = 0) -> tuple[float, float]:
+  """Percentile bootstrap 95% interval of `statistic` over resamples of `values` [n]."""
   values = np.asarray(values, np.float64)
-  n = len(values)
-  half = 1.96 * values.std(ddof=1) / np.sqrt(n) if n > 1 else float('nan')
-  return dict(mean=float(values.mean()), ci95=float(half))
+  if len(values) < 2:
+    return float('nan'), float('nan')
+  idx = np.random.default_rng(seed).integers(0, len(values), (samples, len(values)))
+  stats = statistic(values[idx], axis=1)
+  lo, hi = np.percentile(stats, [2.5, 97.5])
+  return float(lo), float(hi)
 
 
-def summarize(per_episode: dict) -> dict:
-  out = {k: mean_ci95(per_episode[k]) for k in METRICS}
-  out['num_episodes'] = int(len(per_episode['num_pokes']))
+def describe(values: np.ndarray) -> dict:
+  """Mean and median of `values`, each with its bootstrap 95% interval."""
+  values = np.asarray(values, np.float64)
+  return dict(mean=float(values.mean()), mean_ci=bootstrap_ci(values, np.mean),
+              median=float(np.median(values)), median_ci=bootstrap_ci(values, np.median))
+
+
+def summarize(per_episode: dict, objects: Sequence[str] | None = None) -> dict:
+  """Every metric's `describe`, the episode count, the histogram of pokes used, how often
+  the planner stopped by itself among the episodes it solved, and (with `objects` [B],
+  each episode's target name) a per-object breakdown of means and medians."""
+  out = {k: describe(per_episode[k]) for k in METRICS}
+  n = len(per_episode['num_pokes'])
+  out['num_episodes'] = int(n)
+  pokes = per_episode['num_pokes'].astype(int)
+  out['pokes_histogram'] = np.bincount(pokes, minlength=pokes.max(initial=0) + 1).tolist()
+  solved = per_episode['success_rate'] > 0
+  out['stopped_when_solved'] = dict(
+      rate=float(per_episode['stopped'][solved].mean()) if solved.any() else float('nan'),
+      solved=int(solved.sum()))
+  if objects is not None:
+    objects = np.asarray(objects)
+    out['per_object'] = {
+        name: dict(num_episodes=int((objects == name).sum()),
+                   **{k: dict(mean=float(per_episode[k][objects == name].mean()),
+                              median=float(np.median(per_episode[k][objects == name])))
+                      for k in METRICS})
+        for name in sorted(set(objects.tolist()))}
   return out

@@ -3,12 +3,14 @@
   results = runner.evaluate(config, params, out_dir)      # every eval.suites x eval.planners
   print(figures.table(results, metrics.METRICS))
 
-Each suite's tasks come from `tasks.make_suite` with `eval.seed`, so every planner (and
-every checkpoint) is scored on the same tasks. Planners that need a model get `params`.
+Each suite's tasks come from `tasks.make_suite` with `eval.seed`, spread over the object
+pools `eval.pools` (by default all of the suite's objects), so every planner (and every
+checkpoint) is scored on the same tasks. Planners that need a model get `params`.
 """
 
 from __future__ import annotations
 
+from concurrent import futures
 import json
 import pathlib
 from typing import Sequence
@@ -27,13 +29,30 @@ from poke_jax.sim import world as world_lib
 _WORLDS: dict = {}
 
 
-def suite_world(config, suite: str) -> world_lib.PokeWorld:
-  """The compiled world of a suite (pool `eval.pool` of its objects), shared per process."""
+def suite_world(config, suite: str, pool: int = 0) -> world_lib.PokeWorld:
+  """The compiled world of object pool `pool` of a suite's objects, shared per process."""
   sim = tasks_lib.suite_sim_config(config.sim, suite)
-  key = (sim.to_json(), config.render.to_json(), config.eval.pool)
+  key = (sim.to_json(), config.render.to_json(), pool)
   if key not in _WORLDS:
-    _WORLDS[key] = world_lib.PokeWorld(sim, config.render, config.eval.pool)
+    _WORLDS[key] = world_lib.PokeWorld(sim, config.render, pool)
   return _WORLDS[key]
+
+
+def suite_pools(config, suite: str) -> tuple[int, ...]:
+  """The object pools a suite's tasks are spread over: `eval.pools` ('all', or pool
+  numbers) among the pools of the suite's objects; pool 0 where none of those exists
+  (the held-out objects of `novel` fill one pool)."""
+  available = world_lib.num_pools(tasks_lib.suite_sim_config(config.sim, suite))
+  requested = config.eval.pools
+  if isinstance(requested, str) and requested.strip() == 'all':
+    return tuple(range(available))
+  try:
+    pools = tuple(int(p) for p in names(requested))
+  except ValueError:
+    raise ValueError(f"eval.pools={requested!r}: give 'all' or pool numbers") from None
+  if not pools or min(pools) < 0:
+    raise ValueError(f"eval.pools={requested!r}: give 'all' or pool numbers")
+  return tuple(p for p in pools if p < available) or (0,)
 
 
 def with_eval_section(trained: ml_collections.ConfigDict,
@@ -44,21 +63,32 @@ def with_eval_section(trained: ml_collections.ConfigDict,
   return config
 
 
-def suite_tasks(config, suite: str, num: int) -> tuple[world_lib.PokeWorld, tasks_lib.Task]:
-  world = suite_world(config, suite)
+def suite_tasks(config, suite: str, num: int, pool: int = 0) -> tuple[world_lib.PokeWorld,
+                                                                       tasks_lib.Task]:
+  world = suite_world(config, suite, pool)
   max_poke = float(config.sim.poke_length[1])
-  return world, tasks_lib.make_suite(world, suite, num, config.eval.seed, max_poke)
+  return world, tasks_lib.make_suite(world, suite, num, config.eval.seed, max_poke,
+                                     config.eval.max_pokes)
+
+
+def pool_tasks(config, suite: str, num: int):
+  """[(world, tasks)] of each pool of `suite_pools`, `num` tasks spread evenly over them
+  (the first pools take the remainder), each pool's seeded."""
+  pools = suite_pools(config, suite)
+  counts = [num // len(pools) + (i < num % len(pools)) for i in range(len(pools))]
+  return [suite_tasks(config, suite, n, pool) for pool, n in zip(pools, counts) if n]
 
 
 def names(values) -> tuple[str, ...]:
   """Names from a tuple or comma-separated strings (as `--config.eval.planners=a,b` gives)."""
-  values = (values,) if isinstance(values, str) else values
+  values = (values,) if isinstance(values, (str, int)) else values
   return tuple(n.strip() for v in values for n in str(v).split(',') if n.strip())
 
 
 def validate(config, suites: Sequence[str], planners: Sequence[str]) -> None:
   for s in suites:
     tasks_lib.suite_sim_config(config.sim, s)   # Raises on unknown suites.
+    suite_pools(config, s)
   for p in planners:
     if p not in planners_lib.PLANNERS:
       raise ValueError(f'unknown planner {p!r}: choose from {", ".join(planners_lib.PLANNERS)}')
@@ -66,12 +96,18 @@ def validate(config, suites: Sequence[str], planners: Sequence[str]) -> None:
     raise ValueError(f'eval.max_pokes={config.eval.max_pokes} must be positive')
 
 
+def _concat(trajectories: Sequence[dict]) -> dict:
+  return {k: np.concatenate([t[k] for t in trajectories]) for k in trajectories[0]}
+
+
 def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.Path | None,
              suites: Sequence[str] | None = None, planners: Sequence[str] | None = None,
              num_episodes: int | None = None, verbose: bool = True) -> dict:
   """Runs planners on suites; writes OUT_DIR/metrics.json and pictures unless None.
 
-  Returns {suite: {planner: {metric: {mean, ci95}, num_episodes}}}.
+  Returns {suite: {planner: summary}}, each summary `metrics.summarize`'s (means and
+  medians with bootstrap intervals, per-object breakdown) plus the per-episode values
+  (`episodes`: each metric's list and the target objects), so that runs can be pooled.
   """
   ev = config.eval
   suites = names(ev.suites if suites is None else suites)
@@ -83,21 +119,31 @@ def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.P
     out_dir.mkdir(parents=True, exist_ok=True)
   results, trajectories = {}, {}
   for suite in suites:
-    world, tasks = suite_tasks(config, suite, num)
-    long_axis = tasks_lib.elongation(world)[np.asarray(tasks.target)] > 1.5
+    parts = pool_tasks(config, suite, num)
+    targets = [np.asarray(t.target) for _, t in parts]
+    long_axis = np.concatenate([tasks_lib.elongation(w)[i] > 1.5 for (w, _), i in zip(parts, targets)])
+    objects = np.concatenate([np.asarray(w.object_names)[i] for (w, _), i in zip(parts, targets)])
     results[suite] = {}
     for planner in planners:
-      traj = episodes.run(world, planner, config, params, tasks, seed=ev.seed)
+      # The pools' worlds are separate programs: compiled (and run) in parallel threads.
+      with futures.ThreadPoolExecutor(len(parts)) as threads:
+        traj = _concat(list(threads.map(
+            lambda part: episodes.run(part[0], planner, config, params, part[1],
+                                      seed=ev.seed), parts)))
       per_episode = metrics_lib.episode_metrics(traj, long_axis, ev.success_distance)
-      results[suite][planner] = metrics_lib.summarize(per_episode)
-      trajectories[suite, planner] = (world, traj)
+      summary = metrics_lib.summarize(per_episode, objects)
+      summary['episodes'] = dict(object=objects.tolist(), **{
+          k: np.asarray(per_episode[k]).tolist() for k in metrics_lib.METRICS})
+      results[suite][planner] = summary
+      trajectories[suite, planner] = (parts[0][0], traj)
       if verbose:
-        r = results[suite][planner]
-        print(f'{suite:<12} {planner:<15} relative location error '
-              f'{r["relative_location_error"]["mean"]:.3f} +- '
-              f'{r["relative_location_error"]["ci95"]:.3f}, pose error '
-              f'{r["pose_error_deg"]["mean"]:.1f} deg, pokes {r["num_pokes"]["mean"]:.1f}, '
-              f'success {r["success_rate"]["mean"]:.2f}', flush=True)
+        r = summary
+        rel = r['relative_location_error']
+        print(f'{suite:<12} {planner:<15} relative location error mean {rel["mean"]:.3f} '
+              f'[{rel["mean_ci"][0]:.3f}, {rel["mean_ci"][1]:.3f}] median {rel["median"]:.3f}, '
+              f'pose error {r["pose_error_deg"]["mean"]:.1f} deg, pokes '
+              f'{r["num_pokes"]["mean"]:.1f}, success {r["success_rate"]["mean"]:.2f}, '
+              f'stopped {r["stopped"]["mean"]:.2f}', flush=True)
   if out_dir is not None:
     write_outputs(out_dir, results, trajectories, ev.filmstrips)
   return results

@@ -21,6 +21,7 @@ import functools
 import time
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 from absl import flags
 
@@ -121,7 +122,7 @@ def benchmark_write(config, size: int, pairs: int) -> dict:
         for step in range(per_episode):
           yield split, f'{episode}_{step}', dict(
               image_before=image, image_after=image, location_bin=np.int32(7),
-              angle_bin=np.int32(3), length_bin=np.int32(2), no_poke=False,
+              angle_bin=np.int32(3), length_bin=np.int32(2), no_poke=False, executed=True,
               poke=f32(4), poke_pixel=f32(2), object_pos_before=f32(k, 3),
               object_pos_after=f32(k, 3), object_quat_before=f32(k, 4),
               object_quat_after=f32(k, 4), object_id=np.arange(k, dtype=np.int32),
@@ -208,7 +209,7 @@ def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float
       location_bin=jax.random.randint(k3, (b,), 0, d.location_grid ** 2),
       angle_bin=jax.random.randint(k3, (b,), 0, d.angle_bins),
       length_bin=jax.random.randint(k3, (b,), 0, d.length_bins + 1),
-      poke=jax.random.uniform(k3, (b, 4)) * 0.1)
+      poke=jax.random.uniform(k3, (b, 4)) * 0.1, executed=jnp.ones(b, bool))
   batch = jax.device_put(batch, NamedSharding(mesh, P('data')))
   state = jax.device_put(trainer.create_train_state(config, jax.random.PRNGKey(0)),
                          NamedSharding(mesh, P()))

@@ -7,6 +7,8 @@ import jax.numpy as jnp
 import ml_collections
 import optax
 
+from poke_jax.models import poke_model
+
 
 def normalize_poke(poke: jax.Array, config: ml_collections.ConfigDict) -> jax.Array:
   """[B, 4] (x, y, theta, length) -> [B, 5]: x, y scaled to [-1, 1] by the arena,
@@ -21,32 +23,53 @@ def normalize_poke(poke: jax.Array, config: ml_collections.ConfigDict) -> jax.Ar
 
 def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
                rng: jax.Array | None = None):
-  """Sum of the three inverse cross-entropies plus fwd_weight times the forward L1.
+  """L = L_inv + fwd_weight * L_fwd, the paper's joint loss.
 
+  L_inv is the sum of the three heads' cross-entropies, each a mean over the batch.
   No-poke pairs (length bin `data.length_bins`) count in the length head only; location
-  and angle losses and accuracies average over executed pokes.
+  and angle losses and accuracies average over the other pairs, whose poke moved something.
+
+  L_fwd is the paper's L1 loss between the predicted and the encoded after-image features:
+  the L1 distance over the whole feature vector (summed over its D entries), averaged
+  over the batch, measured in units of the after-image features' Euclidean length (the
+  batch's mean, held fixed). In those units a forward model that predicts nothing (zeros)
+  costs about sqrt(D) (48 for the default model's 2,304 features), a trained one a few
+  times less, so lambda = 0.1 gives the term a tenth to a fifth of the three
+  cross-entropies' weight: a regularizer, as the paper means it. A per-entry mean divides
+  it by D (the term is then about 0.2% of the loss: an inverse-only model in effect);
+  the sum in raw units grows with the features, outweighs the cross-entropies several
+  times and slows the inverse model's learning (measured on the main job: location top-1
+  at step 500 9% against 16% without it). The target is held fixed (stop-gradient): the
+  forward model and, through x_t, the encoder learn to predict the after-image's
+  features, but the loss does not pull those features themselves, which drives every
+  feature of the shared encoder towards zero (a map of zeros is perfectly predictable).
+  fwd_weight = 0 is the inverse-only model.
 
   Args:
     params: model parameters.
     model: a `PokeModel`.
     batch: dataset features (`image_before`, `image_after`, `location_bin`, `angle_bin`,
-      `length_bin`, `poke`), batched.
+      `length_bin`, `poke`, `executed`), batched.
     config: the full config (model.fwd_weight, data bins, sim ranges).
     rng: the step's key, for dropout (`model.dropout`); None evaluates (no dropout).
 
   Returns:
-    (loss, metrics) with per-head cross-entropies, top-1 accuracies and the forward L1.
+    (loss, metrics) with L_inv (`inverse_loss`), L_fwd (`forward_loss`) and
+    fwd_weight * L_fwd (`forward_term`) side by side, per-head cross-entropies and top-1
+    accuracies.
   """
-  executed = batch['length_bin'] != config.data.length_bins   # False for no-poke pairs.
-  # A no-poke pair's location and angle are of a poke never executed: they carry no
-  # signal, so those heads skip them, and the forward model sees u = 0 ("no poke"),
-  # a code no real poke has (cos and sin of theta are never both 0).
+  moved = batch['length_bin'] != config.data.length_bins   # False for no-poke pairs.
+  # The forward model sees the poke that ran, and u = 0 where none ran: a code no real
+  # poke has (cos and sin of theta are never both 0).
+  executed = batch['executed'] if 'executed' in batch else moved
   u = normalize_poke(batch['poke'], config) * executed[:, None]
   x_t, x_next, x_pred, (loc, ang, length) = model.apply(
       {'params': params}, batch['image_before'], batch['image_after'], batch['location_bin'],
       batch['angle_bin'], u, train=rng is not None,
       rngs={} if rng is None else {'dropout': rng})
-  weight = executed.astype(jnp.float32)
+  # A no-poke pair's location and angle belong to a poke that moved nothing or never ran:
+  # they carry no signal, so those heads skip them.
+  weight = moved.astype(jnp.float32)
   count = jnp.maximum(weight.sum(), 1.0)
 
   def ce(logits, labels, w=None):
@@ -61,11 +84,18 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
   l_ang = ce(ang, batch['angle_bin'], weight)
   l_len = ce(length, batch['length_bin'])
   inverse = l_loc + l_ang + l_len
-  forward = jnp.mean(jnp.abs(x_pred.astype(jnp.float32) - x_next.astype(jnp.float32)))
-  loss = inverse + config.model.fwd_weight * forward
-  metrics = dict(loss=loss, inverse_loss=inverse, forward_l1=forward, location_ce=l_loc,
-                 angle_ce=l_ang, length_ce=l_len,
+  target = jax.lax.stop_gradient(x_next.astype(jnp.float32))
+  unit = jnp.maximum(jnp.mean(jnp.linalg.norm(target, axis=-1)), 1e-6)
+  forward = jnp.mean(jnp.sum(jnp.abs(x_pred.astype(jnp.float32) - target), -1)) / unit
+  forward_term = config.model.fwd_weight * forward
+  loss = inverse + forward_term
+  # 'No poke' as the planners decode it (`most_likely_length`): probability at least 1/2.
+  no_poke = poke_model.most_likely_length(length) == config.data.length_bins
+  metrics = dict(loss=loss, inverse_loss=inverse, forward_loss=forward,
+                 forward_term=forward_term, location_ce=l_loc, angle_ce=l_ang, length_ce=l_len,
                  location_acc=acc(loc, batch['location_bin'], weight),
                  angle_acc=acc(ang, batch['angle_bin'], weight),
-                 length_acc=acc(length, batch['length_bin']))
+                 length_acc=acc(length, batch['length_bin']),
+                 no_poke_recall=jnp.sum(no_poke * (1 - weight)) / jnp.maximum((1 - weight).sum(), 1.0),
+                 no_poke_false=jnp.sum(no_poke * weight) / count)
   return loss, metrics

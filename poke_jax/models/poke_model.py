@@ -209,6 +209,13 @@ def feature_map_shape(config: ml_collections.ConfigDict) -> tuple[int, int, int]
   return h, w, e.features[-1]
 
 
+def most_likely_length(logits: jax.Array) -> jax.Array:
+  """Length bins [B] of length logits [B, L + 1] (the last 'no poke'): 'no poke' where its
+  probability is at least 1/2, else the most likely of the L executable lengths."""
+  stop = jax.nn.softmax(logits.astype(jnp.float32), -1)[:, -1] >= 0.5
+  return jnp.where(stop, logits.shape[-1] - 1, jnp.argmax(logits[:, :-1], -1))
+
+
 class PokeModel(nn.Module):
   """The joint model. `__call__` runs everything training needs in one pass."""
   config: ml_collections.ConfigDict
@@ -243,8 +250,12 @@ class PokeModel(nn.Module):
   def decode(self, before, goal, key=None, temperature: float = 1.0):
     """Inverse-model inference: bins decoded in order, and their distributions.
 
-    Argmax where `key` is None, else sampling at `temperature`. Returns
-    ((location, angle, length) bins [B], (location, angle, length) probabilities).
+    Most likely bins where `key` is None, else sampled at `temperature`. The most likely
+    length is 'no poke' when its probability is at least 1/2, else the most likely of
+    the executable lengths: whether to poke is a yes-or-no question, which an argmax
+    over all 11 classes would answer 'no' whenever the poke's length is uncertain (ten
+    lengths of 8% each lose to a no-poke of 20%). Returns ((location, angle, length)
+    bins [B], (location, angle, length) probabilities).
     """
     x_t, x_next = self.encode_pair(before, goal)
     h = self.inverse.hidden_state(x_t, x_next)
@@ -260,7 +271,8 @@ class PokeModel(nn.Module):
     ang_logits = self.inverse.angle_logits(h, loc)
     ang = pick(ang_logits, keys[1])
     len_logits = self.inverse.length_logits(h, loc, ang)
-    length = pick(len_logits, keys[2])
+    length = (most_likely_length(len_logits) if keys[2] is None
+              else pick(len_logits, keys[2]))
     probs = tuple(jax.nn.softmax(l.astype(jnp.float32), -1)
                   for l in (loc_logits, ang_logits, len_logits))
     return (loc, ang, length), probs

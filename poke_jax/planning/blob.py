@@ -100,12 +100,14 @@ def run(world: world_lib.PokeWorld, config, tasks: tasks_lib.Task) -> dict:
   done = np.zeros(b, bool)
   images, actions, executed = [], [], []
   pos, quat = first['pos'], first['quat']
-  for _ in range(ev.max_pokes):
+  budget = np.asarray(tasks.budget)
+  for t in range(ev.max_pokes):
     images.append(frame.rgb)
     action, distance = jax.device_get(fns['push'](find(frame.rgb), goal_pixel, height, size))
-    done = done | (distance < ev.blob_stop)
-    state, step = fns['advance'](state, action, done, target)
-    frame, pos, quat = jax.device_get((step['frame'], step['pos'], step['quat']))
+    done = done | (distance < ev.blob_stop) | (t >= budget)
+    if not done.all():   # Once every episode has stopped, nothing moves any more.
+      state, step = fns['advance'](state, action, done, target)
+      frame, pos, quat = jax.device_get((step['frame'], step['pos'], step['quat']))
     actions.append(action)
     executed.append(~done)
   images.append(frame.rgb)
@@ -113,4 +115,4 @@ def run(world: world_lib.PokeWorld, config, tasks: tasks_lib.Task) -> dict:
   return dict(images=np.stack(images, 1), actions=np.stack(actions, 1), executed=executed,
               num_pokes=executed.sum(1), start_pos=first['pos'], start_quat=first['quat'],
               final_pos=pos, final_quat=quat, goal_pos=first['goal_pos'],
-              goal_quat=first['goal_quat'], goal_rgb=first['goal_rgb'])
+              goal_quat=first['goal_quat'], goal_rgb=first['goal_rgb'], budget=budget)

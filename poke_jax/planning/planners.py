@@ -18,6 +18,7 @@ The blob baseline is host-side, in `poke_jax.planning.blob`.
 
 from __future__ import annotations
 
+import json
 from typing import Callable
 
 import jax
@@ -151,8 +152,8 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     # The inverse model's own verdict, decoded greedily, decides 'no poke' as in greedy.
     top_loc = jnp.argmax(loc_logits, -1)
     top_ang = jnp.argmax(apply(params, poke_model.PokeModel.angle_logits, h, top_loc), -1)
-    top_len = jnp.argmax(apply(params, poke_model.PokeModel.length_logits, h, top_loc,
-                               top_ang), -1)
+    top_len = poke_model.most_likely_length(apply(
+        params, poke_model.PokeModel.length_logits, h, top_loc, top_ang))
     return candidates[best], top_len[0] == bins.no_poke
 
   def random(params, obs, key):
@@ -167,13 +168,34 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
     yaw = world_lib.yaw_from_quat(quat[obs.target])
     contact = tasks_lib.first_touch(outline[obs.target], yaw, u, FINGER_RADIUS) - FINGER_RADIUS
-    action, overshoots = push_toward(xy, goal, radius[obs.target], contact, (lo, hi),
+    # The finger comes down a clearance behind that first touch (not behind the bounding
+    # radius, which for a long object turned across the push leaves a full stroke short).
+    action, overshoots = push_toward(xy, goal, contact + FINGER_RADIUS, contact, (lo, hi),
                                      config.eval.oracle_gain, decel=decel[obs.target],
                                      push_time=push_time)
     return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots
 
   return dict(greedy=greedy, forward_search=forward_search, random=random,
               oracle=oracle)[name]
+
+
+# Config fields that do not change what the planners compute from (params, observation):
+# how the parameters were trained and how an evaluation is run and scored.
+_NOT_PLANNING = dict(model=('fwd_weight', 'dropout'),
+                     eval=('suites', 'planners', 'num_episodes', 'pools', 'seed',
+                           'success_distance', 'blob_stop', 'filmstrips', 'after_training'))
+
+
+def planning_key(config: ml_collections.ConfigDict) -> str:
+  """The parts of `config` that the jittable planners depend on, as canonical JSON: one
+  compiled episode program serves every config with the same key."""
+  keep = {name: config[name].to_dict() for name in ('sim', 'render', 'data', 'model', 'eval')}
+  for section, fields in _NOT_PLANNING.items():
+    for field in fields:
+      keep[section].pop(field, None)
+  data = keep.pop('data')
+  keep['bins'] = [data[k] for k in ('location_grid', 'angle_bins', 'length_bins')]
+  return json.dumps(keep, sort_keys=True, default=list)
 
 
 def uses_model(name: str) -> bool:

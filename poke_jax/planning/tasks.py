@@ -6,9 +6,12 @@ A suite is a fixed-seed batch of `Task`s, so that every planner sees the same ta
   pose:        rotation-dominant (45 to 90 deg, under 2 cm), objects with a long axis;
   novel:       `near` goals for the held-out objects (`sim.objects='novel'`);
   distractors: `near` goals with two more objects that stay where they are;
-  obstacle:    another object standing half-way between the object and its goal.
+  obstacle:    another object standing half-way between the object and its goal;
+  single:      the paper's single-poke protocol (its Figure 5a): `near` goals for objects
+               with a long axis, one poke allowed, scored by the pose error.
 Initial and goal states are simulated (objects dropped and settled), and the goal pose
-used for scoring is the settled one.
+used for scoring is the settled one. Each task carries its poke budget (1 for `single`,
+else `eval.max_pokes`).
 """
 
 from __future__ import annotations
@@ -22,7 +25,8 @@ from flax import struct
 
 from poke_jax.sim import world as world_lib
 
-SUITES = ('near', 'far', 'pose', 'novel', 'distractors', 'obstacle')
+SUITES = ('near', 'far', 'pose', 'novel', 'distractors', 'obstacle', 'single')
+SINGLE_POKE = ('single',)   # Suites that allow one poke whatever eval.max_pokes says.
 
 
 @struct.dataclass
@@ -34,6 +38,7 @@ class Task:
   goal_xy: jax.Array    # [N, 2] goal layout: `xy` with the target's entry changed.
   goal_yaw: jax.Array   # [N]
   target: jax.Array     # [] int32 slot of the object to move.
+  budget: jax.Array     # [] int32 pokes allowed.
 
 
 def suite_sim_config(sim: ml_collections.ConfigDict, suite: str) -> ml_collections.ConfigDict:
@@ -113,19 +118,21 @@ def _convex_hull(points: np.ndarray) -> np.ndarray:
 
 
 def footprint_outline(world: world_lib.PokeWorld, spacing: float = 0.002) -> np.ndarray:
-  """Per slot [N, P, 2]: points at most `spacing` apart along the convex outline of the
-  object's footprint (its geoms seen from above), in the body frame about the centre of
-  mass (`PokeWorld.object_pose`'s position); padded by repeats."""
+  """Per slot [N, P, 2]: points at most `spacing` apart along the outline of the object's
+  footprint (its geoms seen from above), in the body frame about the centre of mass
+  (`PokeWorld.object_pose`'s position); padded by repeats. The outline of each geom (a
+  convex piece) is its convex hull, so a compound object's outline follows its
+  concavities (a hammer's between head and handle) where one hull of all would span them."""
   m = world.mj_model
   outlines = []
   for b in world.body_ids:
-    hull = _convex_hull(np.concatenate(
-        [_geom_points(m, g)[:, :2] for g in np.nonzero(m.geom_bodyid == b)[0]])
-        - m.body_ipos[b, :2])
-    edges = np.roll(hull, -1, 0) - hull
-    pieces = np.maximum(np.ceil(np.linalg.norm(edges, axis=-1) / spacing), 1).astype(int)
-    outlines.append(np.concatenate(
-        [hull[i] + np.arange(n)[:, None] / n * edges[i] for i, n in enumerate(pieces)]))
+    points = []
+    for g in np.nonzero(m.geom_bodyid == b)[0]:
+      hull = _convex_hull(_geom_points(m, g)[:, :2] - m.body_ipos[b, :2])
+      edges = np.roll(hull, -1, 0) - hull
+      pieces = np.maximum(np.ceil(np.linalg.norm(edges, axis=-1) / spacing), 1).astype(int)
+      points += [hull[i] + np.arange(n)[:, None] / n * edges[i] for i, n in enumerate(pieces)]
+    outlines.append(np.concatenate(points))
   size = max(len(o) for o in outlines)
   return np.stack([np.concatenate([o, np.repeat(o[:1], size - len(o), 0)]) for o in outlines])
 
@@ -177,14 +184,17 @@ def _clear(xy, radius, mask, slot, point, margin) -> bool:
 
 
 def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
-               max_poke: float) -> Task:
-  """`num` tasks of `suite` in `world` (whose objects must suit the suite), seeded."""
+               max_poke: float, max_pokes: int = 10) -> Task:
+  """`num` tasks of `suite` in `world` (whose objects must suit the suite), seeded, each
+  allowed `max_pokes` pokes (one in `SINGLE_POKE` suites); `max_poke` is the longest
+  training poke (m), which `far` goals lie at least three times as far as."""
   if suite not in SUITES:
     raise ValueError(f'unknown task suite {suite!r}: choose from {", ".join(SUITES)}')
   if num <= 0:
     raise ValueError(f'number of tasks {num} must be positive')
   cfg = world.config
-  rng = np.random.default_rng([seed, SUITES.index(suite)])
+  budget = 1 if suite in SINGLE_POKE else max_pokes
+  rng = np.random.default_rng([seed, SUITES.index(suite), world.pool])
   radius = np.asarray(world.object_radius, np.float64)
   long_axis = elongation(world) > 1.5
   margin = cfg.spawn_margin
@@ -192,7 +202,8 @@ def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
   tasks = []
   batch = 0
   while len(tasks) < num:
-    keys = jax.random.split(jax.random.key(seed * 1000 + SUITES.index(suite) * 97 + batch), 256)
+    keys = jax.random.split(jax.random.fold_in(
+        jax.random.key(seed * 1000 + SUITES.index(suite) * 97 + batch), world.pool), 256)
     batch += 1
     if batch > 40:
       raise ValueError(f'could not lay out {num} {suite!r} tasks in this arena')
@@ -201,7 +212,7 @@ def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
       if len(tasks) == num:
         break
       present = np.nonzero(mask)[0]
-      if suite == 'pose':
+      if suite in ('pose', 'single'):
         present = present[long_axis[present]]
       if suite == 'distractors' and mask.sum() < min(3, world.num_slots, cfg.num_objects):
         continue
@@ -245,7 +256,7 @@ def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
       goal_yaw = yaw.copy()
       goal_yaw[slot] = yaw[slot] + turn
       tasks.append(Task(mask=mask, xy=xy, yaw=yaw, goal_xy=goal_xy, goal_yaw=goal_yaw,
-                        target=np.int32(slot)))
+                        target=np.int32(slot), budget=np.int32(budget)))
   stacked = jax.tree_util.tree_map(lambda *x: np.stack(x), *tasks)
   return jax.tree_util.tree_map(
       lambda x: jnp.asarray(x, jnp.float32) if x.dtype == np.float64 else jnp.asarray(x),

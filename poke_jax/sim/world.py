@@ -187,6 +187,22 @@ class PokeWorld:
     quat = qpos[idx + 3 + np.arange(4)]
     return centre_of_mass(qpos[idx + np.arange(3)], quat, self.com_offset, jnp), quat
 
+  def jittered_layout(self, qpos: jax.Array, key: jax.Array, radius: float, turn: float):
+    """A layout (xy [N, 2], yaw [N], as `place` takes) of one world's scene at qpos [nq]
+    with every object shifted by up to `radius` metres (uniform in the disc) and turned by
+    up to `turn` radians, and whether the scene allows it: every object stands upright
+    (a knocked-over object would be placed upright again, which is no small change)."""
+    idx = self.qpos_adr[:, None]
+    xy, quat = qpos[idx + np.arange(2)], qpos[idx + 3 + np.arange(4)]
+    k_r, k_phi, k_turn = jax.random.split(key, 3)
+    r = radius * jnp.sqrt(jax.random.uniform(k_r, (self.num_slots,)))
+    phi = jax.random.uniform(k_phi, (self.num_slots,), maxval=2 * jnp.pi)
+    shift = r[:, None] * jnp.stack([jnp.cos(phi), jnp.sin(phi)], -1)
+    dyaw = jax.random.uniform(k_turn, (self.num_slots,), minval=-turn, maxval=turn)
+    x, y = quat[:, 1], quat[:, 2]
+    up = 1 - 2 * (x * x + y * y)         # World z of each body's z-axis.
+    return xy + shift, yaw_from_quat(quat) + dyaw, jnp.all(up > np.cos(np.radians(10)))
+
   def _pinned(self, qpos, qvel, xfrc, mask, finger_xyz):
     """One world's qpos, qvel and xfrc_applied with the finger at `finger_xyz` at rest and
     parked objects held at their spots (lifted against gravity)."""

@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 TRAIN_FEATURES = ('image_before', 'image_after', 'location_bin', 'angle_bin', 'length_bin',
-                  'poke')
+                  'poke', 'executed')
 
 
 @functools.lru_cache(maxsize=2)

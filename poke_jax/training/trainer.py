@@ -75,7 +75,8 @@ def dummy_batch(config, batch_size: int = 2) -> dict[str, jax.Array]:
               location_bin=jnp.zeros(batch_size, jnp.int32),
               angle_bin=jnp.zeros(batch_size, jnp.int32),
               length_bin=jnp.zeros(batch_size, jnp.int32),
-              poke=jnp.zeros((batch_size, 4), jnp.float32))
+              poke=jnp.zeros((batch_size, 4), jnp.float32),
+              executed=jnp.ones(batch_size, bool))
 
 
 def create_train_state(config, key: jax.Array) -> TrainState:
