@@ -85,10 +85,24 @@ def test_metrics_and_pictures_are_written(evaluation):
 
 
 def test_episode_compiles_once_per_batch_size(evaluation, eval_config):
-  del evaluation  # Ran oracle, greedy and random on near, then far: one batch shape.
+  """One program serves every jittable planner, both suites of a world and weights
+  trained with any lambda; `release` drops it (the evaluation does, world by world)."""
+  del evaluation  # Its programs are in the persistent compilation cache.
   world = runner.suite_world(eval_config, 'near')
   assert runner.suite_world(eval_config, 'far') is world
-  assert episodes.batched_episodes(world, eval_config)._cache_size() == 1
+  params = planners.dummy_params(eval_config)
+  inverse = default.get_config('tiny')
+  with inverse.unlocked():
+    inverse.model.fwd_weight = 0.0
+    inverse.eval.num_episodes = 5
+  for suite, config in (('near', eval_config), ('far', inverse)):
+    tasks = runner.suite_tasks(config, suite, 2)[1]
+    for name in ('oracle', 'greedy', 'random'):
+      episodes.run(world, name, config, params, tasks)
+  fn = episodes.batched_episodes(world, eval_config)
+  assert episodes.batched_episodes(world, inverse) is fn and fn._cache_size() == 1
+  episodes.release(world)
+  assert episodes.batched_episodes(world, eval_config)._cache_size() == 0
 
 
 def test_forward_search_runs_and_stops_or_pokes(eval_config):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from concurrent import futures
 import json
+import os
 import pathlib
 from typing import Sequence
 
@@ -96,6 +97,13 @@ def validate(config, suites: Sequence[str], planners: Sequence[str]) -> None:
     raise ValueError(f'eval.max_pokes={config.eval.max_pokes} must be positive')
 
 
+def _threads(num_pools: int) -> int:
+  """Pools evaluated at once. Their worlds are separate programs, which compile (and run)
+  in parallel threads, one per 4 CPU cores (an MJX episode program takes several GB to
+  compile: on a 2-core, 24 GB machine the pools go one after another)."""
+  return max(1, min(num_pools, (os.cpu_count() or 1) // 4))
+
+
 def _concat(trajectories: Sequence[dict]) -> dict:
   return {k: np.concatenate([t[k] for t in trajectories]) for k in trajectories[0]}
 
@@ -117,25 +125,44 @@ def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.P
   if out_dir is not None:
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+  parts = {suite: pool_tasks(config, suite, num) for suite in suites}
+  # Each world's work (every suite and planner that runs in it) is done together, and its
+  # compiled programs are released before the next world's: an MJX episode program maps
+  # thousands of code sections, and a process may hold about 65K (vm.max_map_count).
+  jobs: dict = {}
+  for suite, suite_parts in parts.items():
+    for i, (world, tasks) in enumerate(suite_parts):
+      jobs.setdefault(id(world), (world, []))[1].append((suite, i, tasks))
+
+  def run_world(job):
+    world, work = job
+    try:
+      return {(suite, planner, i): episodes.run(world, planner, config, params, tasks,
+                                                seed=ev.seed)
+              for suite, i, tasks in work for planner in planners}
+    finally:
+      episodes.release(world)
+
+  done = {}
+  with futures.ThreadPoolExecutor(_threads(len(jobs))) as threads:
+    for out in threads.map(run_world, jobs.values()):
+      done.update(out)
   results, trajectories = {}, {}
-  for suite in suites:
-    parts = pool_tasks(config, suite, num)
-    targets = [np.asarray(t.target) for _, t in parts]
-    long_axis = np.concatenate([tasks_lib.elongation(w)[i] > 1.5 for (w, _), i in zip(parts, targets)])
-    objects = np.concatenate([np.asarray(w.object_names)[i] for (w, _), i in zip(parts, targets)])
+  for suite, suite_parts in parts.items():
+    targets = [np.asarray(t.target) for _, t in suite_parts]
+    long_axis = np.concatenate([tasks_lib.elongation(w)[i] > 1.5
+                                for (w, _), i in zip(suite_parts, targets)])
+    objects = np.concatenate([np.asarray(w.object_names)[i]
+                              for (w, _), i in zip(suite_parts, targets)])
     results[suite] = {}
     for planner in planners:
-      # The pools' worlds are separate programs: compiled (and run) in parallel threads.
-      with futures.ThreadPoolExecutor(len(parts)) as threads:
-        traj = _concat(list(threads.map(
-            lambda part: episodes.run(part[0], planner, config, params, part[1],
-                                      seed=ev.seed), parts)))
+      traj = _concat([done[suite, planner, i] for i in range(len(suite_parts))])
       per_episode = metrics_lib.episode_metrics(traj, long_axis, ev.success_distance)
       summary = metrics_lib.summarize(per_episode, objects)
       summary['episodes'] = dict(object=objects.tolist(), **{
           k: np.asarray(per_episode[k]).tolist() for k in metrics_lib.METRICS})
       results[suite][planner] = summary
-      trajectories[suite, planner] = (parts[0][0], traj)
+      trajectories[suite, planner] = (suite_parts[0][0], traj)
       if verbose:
         r = summary
         rel = r['relative_location_error']

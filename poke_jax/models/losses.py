@@ -97,5 +97,6 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
                  angle_acc=acc(ang, batch['angle_bin'], weight),
                  length_acc=acc(length, batch['length_bin']),
                  no_poke_recall=jnp.sum(no_poke * (1 - weight)) / jnp.maximum((1 - weight).sum(), 1.0),
-                 no_poke_false=jnp.sum(no_poke * weight) / count)
+                 no_poke_false=jnp.sum(no_poke * weight) / count,
+                 no_poke_share=1 - jnp.mean(weight))
   return loss, metrics

@@ -81,6 +81,12 @@ def _programs(world: world_lib.PokeWorld, poke_length: tuple[float, float]) -> d
   return fns
 
 
+def release(world: world_lib.PokeWorld) -> None:
+  """Drops the compiled programs of `world` (see `episodes.release`)."""
+  for key in [k for k in _COMPILED if k[0] == id(world)]:
+    del _COMPILED[key]
+
+
 def run(world: world_lib.PokeWorld, config, tasks: tasks_lib.Task) -> dict:
   """Blob-planner trajectories for a batch of tasks, in the format of `episodes.run`."""
   ev = config.eval

@@ -101,6 +101,16 @@ def batched_episodes(world: world_lib.PokeWorld, config):
   return _COMPILED[key][1]
 
 
+def release(world: world_lib.PokeWorld) -> None:
+  """Drops the compiled closed-loop programs of `world` (every planner's, the blob
+  baseline's), so that their executables can be freed; the next run compiles again (or
+  loads them from JAX's persistent compilation cache, where one is set)."""
+  for key in [k for k in _COMPILED if k[0] == id(world)]:
+    del _COMPILED[key]
+  from poke_jax.planning import blob  # pylint: disable=g-import-not-at-top
+  blob.release(world)
+
+
 def planner_index(name: str) -> jax.Array:
   """`which` for `batched_episodes` of planner `name`."""
   if name not in planners_lib.JITTED:

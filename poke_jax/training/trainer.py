@@ -346,8 +346,11 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
     val = evaluate(config, state.params, val_source, mesh, 0, eval_fn)
     _log_eval(log, writer, final, val)
     d = config.data
+    # Length: the most common class, 'no poke' (or a length bin, lengths being uniform).
+    length_chance = max(val['no_poke_share'], (1 - val['no_poke_share']) / d.length_bins)
     summary.update(validation=val, chance=dict(location_acc=1 / d.location_grid ** 2,
-                                               angle_acc=1 / d.angle_bins))
+                                               angle_acc=1 / d.angle_bins,
+                                               length_acc=length_chance))
   log.close()
   writer.close()
   manager.close()
