@@ -106,7 +106,7 @@ def train_config() -> ml_collections.ConfigDict:
   return ml_collections.ConfigDict(dict(
       data_dir='',                  # '' is WORKDIR/data (generated there if missing).
       batch_size=64,
-      num_steps=1000,               # The main job's ~6 minutes on 2 CPU cores.
+      num_steps=800,                # The main job's 5 minutes of training on 2 CPU cores.
       learning_rate=1e-3,
       warmup_steps=100,
       schedule='cosine',            # 'cosine' or 'constant' (after warmup).
