@@ -15,11 +15,8 @@ from poke_jax.evaluation import runner
 
 workdir, out = sys.argv[1], sys.argv[2]
 n = int(sys.argv[3]) if len(sys.argv) > 3 else 32
-cli = default.get_config()
-cli.unlock()
-cli.eval.num_episodes = n
-config = runner.with_eval_section(checkpoints.load_config(workdir), cli)
-config.unlock()
-config.render.camera = 'kinect_oblique'
+config = runner.with_eval_section(checkpoints.load_config(workdir), default.get_config())
+with config.unlocked():
+  config.render.camera = 'kinect_oblique'
 params, _ = checkpoints.load_params(config, workdir)
 runner.evaluate(config, params, out, ('near', 'far', 'single'), ('blob',), n)
