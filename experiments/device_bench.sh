@@ -72,19 +72,26 @@ for part in "$@"; do
         | grep -E 'variant|samples_per_s|mfu';;
     poker) # A learned poker at the paper's scale: $PAIRS pokes (default the gpu variant's
       # 100K) generated with the C engine on the host's cores (rendered on the GPU), then the
-      # runs of $POKER (experiments/sweep.py syntax) of the gpu variant, each evaluated in
-      # closed loop on near, far and single over all object pools with $EPISODES tasks a
-      # suite, beside the $BASELINES (default blob,random); the whole log in $OUT/poker.log
-      # as it runs, JSON lines in $OUT/poker.jsonl, the
-      # runs' metrics.jsonl and eval/metrics.json in $OUT/poker_runs.tar.gz.
-      out=${OUT:-/tmp}; pairs=${PAIRS:-100000}
+      # runs of $POKER (experiments/sweep.py syntax) of $VARIANT (default gpu; tiny for a
+      # dry run on a CPU), each evaluated in closed loop on the suites of $EVALUATE (default
+      # near,far,single; '' trains only, and a later call evaluates the finished runs) over
+      # all object pools with $EPISODES tasks a suite, beside the $BASELINES (default
+      # blob,random); the whole log in $OUT/poker.log as it runs, JSON lines in
+      # $OUT/poker.jsonl, each stage's wall seconds in $OUT/poker_times.txt, the runs'
+      # metrics.jsonl and eval/metrics.json in $OUT/poker_runs.tar.gz.
+      out=${OUT:-/tmp}; pairs=${PAIRS:-100000}; variant=${VARIANT:-gpu}
+      start=$SECONDS
       python3 -m poke_jax.experiments.generate --workdir /tmp/gpu$pairs \
-        --config=poke_jax/configs/default.py:gpu --config.data.backend=mujoco \
+        --config=poke_jax/configs/default.py:$variant --config.data.backend=mujoco \
         --config.data.num_pokes=$pairs 2>&1 | filter | tee -a "$out/poker.log" | tail -1
-      python3 experiments/sweep.py --variant gpu --data_dir /tmp/gpu$pairs/data \
-        --out /tmp/poker$pairs --evaluate near,far,single --episodes ${EPISODES:-64} \
+      echo "generate $pairs pairs (mujoco backend): $((SECONDS - start)) s" | tee -a "$out/poker_times.txt"
+      start=$SECONDS
+      python3 experiments/sweep.py --variant $variant --data_dir /tmp/gpu$pairs/data \
+        --out /tmp/poker$pairs --evaluate "${EVALUATE-near,far,single}" --episodes ${EPISODES:-64} \
         --baselines "${BASELINES-blob,random}" ${POKER:-joint} 2>&1 | filter \
         | tee -a "$out/poker.log" | grep '^{' | tee -a "$out/poker.jsonl"
+      echo "sweep ${POKER:-joint} (evaluate '${EVALUATE-near,far,single}'): $((SECONDS - start)) s" \
+        | tee -a "$out/poker_times.txt"
       (cd /tmp && tar czf "$out/poker_runs.tar.gz" $(cd /tmp && ls -d poker$pairs/*/metrics.jsonl \
         poker$pairs/*/eval/metrics.json poker$pairs/baselines/metrics.json 2>/dev/null));;
     framing) # Camera framing and image size at the main job's scale (15K pokes, 1,000
