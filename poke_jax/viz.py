@@ -80,3 +80,35 @@ def histogram(values: np.ndarray, bins: int | np.ndarray, title: str, height: in
   cv2.putText(out, f'max {peak}', (right - 70, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (80, 80, 80),
               1, cv2.LINE_AA)
   return out
+
+
+def line_chart(series: dict[str, tuple[Sequence[float], Sequence[float]]], title: str,
+               height: int = 320, width: int = 640,
+               palette: Sequence[Sequence[int]] = ((60, 110, 200), (230, 130, 40),
+                                                   (70, 170, 90), (200, 60, 60),
+                                                   (140, 100, 190), (120, 120, 120))
+               ) -> np.ndarray:
+  """Lines of {name: (x, y)} on shared axes as an RGB image, with a legend and the axes'
+  ranges (learning curves: step against a metric)."""
+  xs = np.concatenate([np.asarray(x, float) for x, _ in series.values()])
+  ys = np.concatenate([np.asarray(y, float) for _, y in series.values()])
+  x0, x1 = float(np.nanmin(xs)), float(np.nanmax(xs))
+  y0, y1 = float(np.nanmin(ys)), float(np.nanmax(ys))
+  x1, y1 = (x1 if x1 > x0 else x0 + 1), (y1 if y1 > y0 else y0 + 1)
+  out = np.full((height, width, 3), 255, np.uint8)
+  top, bottom, left, right = 36, height - 30, 60, width - 12
+  px = lambda x: int(left + (right - left) * (x - x0) / (x1 - x0))
+  py = lambda y: int(bottom - (bottom - top) * (y - y0) / (y1 - y0))
+  cv2.rectangle(out, (left, top), (right, bottom), (200, 200, 200), 1)
+  font = cv2.FONT_HERSHEY_SIMPLEX
+  cv2.putText(out, title, (left, 22), font, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+  for text, org in ((f'{y1:.3g}', (4, top + 4)), (f'{y0:.3g}', (4, bottom)),
+                    (f'{x0:.6g}', (left, height - 10)), (f'{x1:.6g}', (right - 50, height - 10))):
+    cv2.putText(out, text, org, font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+  for i, (name, (x, y)) in enumerate(series.items()):
+    rgb = tuple(int(c) for c in palette[i % len(palette)])
+    points = np.array([(px(a), py(b)) for a, b in zip(x, y) if np.isfinite(b)], np.int32)
+    if len(points):
+      cv2.polylines(out, [points], False, rgb, 2, cv2.LINE_AA)
+    cv2.putText(out, name, (left + 8, top + 16 + 16 * i), font, 0.42, rgb, 1, cv2.LINE_AA)
+  return out

@@ -143,6 +143,25 @@ def test_bootstrap_intervals_cover_the_statistic_and_are_seeded():
   assert wide[1] - wide[0] > narrow[1] - narrow[0]
 
 
+def test_paired_ratio_compares_the_same_tasks():
+  rng = np.random.default_rng(2)
+  reference = rng.lognormal(0.0, 1.0, 64)
+  same = metrics.paired_ratio(reference, reference)
+  assert same['ratio'] == 1.0 and same['ratio_ci'] == (1.0, 1.0) and same['lower'] == 0
+  half = metrics.paired_ratio(reference / 2, reference)
+  assert half['ratio'] == pytest.approx(0.5) and half['ratio_ci'][1] == pytest.approx(0.5)
+  assert half['lower'] == 64 and half['tasks'] == 64
+  # A planner 20% better up to small noise: a narrow paired interval around 0.8, though
+  # the reference alone spreads widely.
+  noisy = metrics.paired_ratio(0.8 * reference * rng.lognormal(0.0, 0.05, 64), reference)
+  assert noisy['ratio_ci'][0] < noisy['ratio'] < noisy['ratio_ci'][1]
+  assert abs(noisy['ratio'] - 0.8) < 0.05 and noisy['ratio_ci'][1] - noisy['ratio_ci'][0] < 0.1
+  alone = metrics.describe(reference)['mean_ci']
+  assert (alone[1] - alone[0]) / reference.mean() > 0.3
+  with pytest.raises(ValueError, match='same tasks'):
+    metrics.paired_ratio(reference[:8], reference)
+
+
 def test_suites_spread_over_the_object_pools():
   config = default.get_config('default')
   assert runner.suite_pools(config, 'near') == (0, 1, 2, 3)

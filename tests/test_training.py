@@ -13,6 +13,7 @@ import pytest
 
 from conftest import ROOT
 from poke_jax.configs import default
+from poke_jax.evaluation import checkpoints
 from poke_jax.training import trainer
 
 
@@ -35,7 +36,9 @@ def _params(workdir):
 
 def test_short_run_logs_checkpoints_and_evaluates(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
-  config = _config(data_dir)
+  # Validation every 2 steps on the whole split, as the final one reads it: every
+  # candidate for the kept best parameters is in metrics.jsonl.
+  config = _config(data_dir, eval_every=2, eval_batches=0)
   summary = trainer.train_and_evaluate(config, tmp_path)
   assert summary['step'] == config.train.num_steps
   rows = [json.loads(l) for l in (tmp_path / 'metrics.jsonl').read_text().splitlines()]
@@ -53,6 +56,20 @@ def test_short_run_logs_checkpoints_and_evaluates(tiny_dataset, tmp_path):
   assert list((tmp_path / 'tensorboard').iterdir())
   steps = sorted(int(p.name) for p in (tmp_path / 'checkpoints').iterdir() if p.name.isdigit())
   assert steps[-1] == 6 and len(steps) <= config.train.keep_checkpoints
+  # The best parameters: those of the lowest validation loss, loadable alone.
+  val = {r['step']: r['loss'] for r in rows if r.get('split') == 'validation'}
+  assert sorted(val) == [2, 4, 6]
+  best = json.loads((tmp_path / 'best.json').read_text())
+  assert best['step'] == min(val, key=val.get) and best['metric'] == 'loss'
+  assert best['value'] == pytest.approx(min(val.values()), rel=1e-6)
+  assert summary['best']['step'] == best['step']
+  params, step = checkpoints.load_params(config, tmp_path)
+  assert step == best['step']
+  latest, latest_step = checkpoints.load_params(config, tmp_path, which='latest')
+  assert latest_step == 6
+  kept, _ = checkpoints.load_params(config, tmp_path, step=best['step'], which='latest')
+  for x, y in zip(jax.tree_util.tree_leaves(params), jax.tree_util.tree_leaves(kept)):
+    np.testing.assert_array_equal(x, y)
 
 
 @pytest.mark.parametrize('mode', ['device', 'host'])
@@ -66,6 +83,8 @@ def test_killed_run_resumes_to_the_same_parameters(tiny_dataset, tmp_path, mode)
   a, b = _params(tmp_path / 'whole'), _params(tmp_path / 'killed')
   for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
     np.testing.assert_array_equal(x, y)
+  best = [json.loads((tmp_path / w / 'best.json').read_text()) for w in ('whole', 'killed')]
+  assert best[0] == best[1]
 
 
 def test_non_finite_loss_names_the_step(tiny_dataset, tmp_path):

@@ -6,7 +6,7 @@ Variants:
   paper: the paper's setting: 227 x 227 images, AlexNet's five convolutions, 100K pokes,
     batch 256, bf16 compute.
   gpu: the default model trained at the paper's scale on one GPU: 100K pokes, batch 256,
-    8,000 steps (20 epochs).
+    3,000 steps (about 10 passes over the training split), the best validation kept.
 """
 
 import ml_collections
@@ -120,6 +120,11 @@ def train_config() -> ml_collections.ConfigDict:
                                     # final evaluation always reads the whole split.
       checkpoint_every=500,
       keep_checkpoints=3,
+      # The parameters of the periodic validation with the lowest `best_metric` are kept
+      # in WORKDIR/best (what `evaluate` loads by default, eval.checkpoint='best'): a run
+      # trained past the point where its validation loss stops falling keeps the model of
+      # that point. '' keeps none.
+      best_metric='loss',
       data_on_device='auto',        # 'device', 'host' or 'auto' (device if it fits max_device_bytes).
       max_device_bytes=4 * 2**30,
   ))
@@ -129,6 +134,7 @@ def eval_config() -> ml_collections.ConfigDict:
   """Closed-loop evaluation (`python -m poke_jax.experiments.evaluate`)."""
   return ml_collections.ConfigDict(dict(
       suites=('near', 'far', 'single', 'pose', 'novel', 'distractors', 'obstacle'),
+      checkpoint='best',            # 'best' (WORKDIR/best, where training kept one) or 'latest'.
       planners=('greedy', 'forward_search', 'blob', 'random', 'oracle'),
       num_episodes=64,              # Tasks per suite (the same for every planner).
       max_pokes=10,
@@ -214,11 +220,14 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.data.batch_size = 1024
     config.train.batch_size = 256
     config.train.eval_batch_size = 256
-    config.train.num_steps = 8000
+    # On 100K pairs the validation loss is lowest after 1,000 to 2,000 steps of 256 and
+    # climbs after (experiments/results/poker_gpu.md); the best of the validations every
+    # 250 steps is kept (train.best_metric).
+    config.train.num_steps = 3000
     config.train.warmup_steps = 200
     config.train.log_every = 100
-    config.train.eval_every = 1000
-    config.train.checkpoint_every = 1000
+    config.train.eval_every = 250
+    config.train.checkpoint_every = 500
   else:
     raise ValueError(f'unknown config variant {variant!r}: choose default, tiny, paper or gpu')
   config.lock()

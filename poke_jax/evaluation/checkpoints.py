@@ -22,29 +22,53 @@ def load_config(workdir: str | pathlib.Path) -> ml_collections.ConfigDict:
   return ml_collections.ConfigDict(json.loads(path.read_text()))
 
 
-def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
-                step: int | None = None):
-  """Model parameters of the latest (or `step`) checkpoint in WORKDIR/checkpoints.
+def best_step(workdir: str | pathlib.Path) -> int | None:
+  """The step of the parameters training kept as its best (WORKDIR/best.json), or None."""
+  path = pathlib.Path(workdir) / 'best.json'
+  if not path.is_file():
+    return None
+  try:
+    return int(json.loads(path.read_text())['step'])
+  except (ValueError, KeyError, TypeError):
+    raise ValueError(f'{path} is not a best-checkpoint record (step, metric, value)') from None
 
-  Raises FileNotFoundError if there is none and ValueError if it does not fit the model
-  of `config`, each naming the workdir.
+
+def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
+                step: int | None = None, which: str | None = None):
+  """Model parameters of a training run, and their step.
+
+  `which` (default `config.eval.checkpoint`, else 'best'): 'best' loads the parameters
+  training kept for their validation (WORKDIR/best, see `trainer.BestParams`), or the
+  latest checkpoint where the run kept none; 'latest' the latest (or `step`) checkpoint
+  in WORKDIR/checkpoints. Raises FileNotFoundError if there is none and ValueError if it
+  does not fit the model of `config`, each naming the workdir.
   """
   from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
   workdir = pathlib.Path(workdir)
-  directory = (workdir / 'checkpoints').absolute()
+  if which is None:
+    which = config.get('eval', {}).get('checkpoint', 'best')
+  if which not in ('best', 'latest'):
+    raise ValueError(f"eval.checkpoint={which!r}: choose 'best' or 'latest'")
+  params_only = step is None and which == 'best' and best_step(workdir) is not None
+  if params_only:
+    directory, step = (workdir / 'best').absolute(), best_step(workdir)
+  else:
+    directory = (workdir / 'checkpoints').absolute()
   if not directory.is_dir():
-    raise FileNotFoundError(f'workdir {workdir} has no checkpoints/ directory')
+    raise FileNotFoundError(f'workdir {workdir} has no {directory.name}/ directory')
   with ocp.CheckpointManager(directory) as manager:
     step = manager.latest_step() if step is None else step
     if step is None or step not in manager.all_steps():
       raise FileNotFoundError(f'workdir {workdir} has no checkpoint'
-                              + ('' if step is None else f' at step {step}'))
+                              + ('' if step is None else f' at step {step}')
+                              + (' in best/' if params_only else ''))
     state = trainer.create_train_state(config, jax.random.PRNGKey(0))
-    abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, state)
+    target = state.params if params_only else state
+    abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, target)
     try:
       restored = manager.restore(step, args=ocp.args.StandardRestore(abstract))
     except (ValueError, KeyError, TypeError) as e:
       first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
       raise ValueError(f'checkpoint at step {step} in {workdir} does not fit the model of '
                        f'its config.json: {first[:200]}') from e
-  return restored.params, int(step)
+  return (restored if params_only else restored.params), int(step)

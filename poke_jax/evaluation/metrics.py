@@ -90,3 +90,24 @@ def summarize(per_episode: dict, objects: Sequence[str] | None = None) -> dict:
                       for k in METRICS})
         for name in sorted(set(objects.tolist()))}
   return out
+
+
+def paired_ratio(values: np.ndarray, reference: np.ndarray, samples: int = BOOTSTRAP_SAMPLES,
+                 seed: int = 0) -> dict:
+  """How `values` [n] compare with `reference` [n] on the same n tasks: the ratio of their
+  means with a paired percentile bootstrap 95% interval (tasks resampled together, so the
+  interval is that of the comparison, not of either planner alone), and the tasks on
+  which `values` is the lower."""
+  values, reference = np.asarray(values, np.float64), np.asarray(reference, np.float64)
+  if values.shape != reference.shape or values.ndim != 1:
+    raise ValueError(f'paired values need the same tasks: shapes {values.shape} and '
+                     f'{reference.shape}')
+  ratio = float(values.mean() / reference.mean())
+  if len(values) < 2:
+    return dict(ratio=ratio, ratio_ci=(float('nan'), float('nan')), lower=int(
+        (values < reference).sum()), tasks=len(values))
+  idx = np.random.default_rng(seed).integers(0, len(values), (samples, len(values)))
+  ratios = values[idx].mean(1) / reference[idx].mean(1)
+  lo, hi = np.percentile(ratios, [2.5, 97.5])
+  return dict(ratio=ratio, ratio_ci=(float(lo), float(hi)),
+              lower=int((values < reference).sum()), tasks=len(values))

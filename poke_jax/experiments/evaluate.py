@@ -4,7 +4,8 @@
       [--config.eval.suites=near,far] [--config.eval.planners=greedy,blob] \
       [--config.eval.num_episodes=64] [--out OUT]
 
-Loads DIR/config.json and the latest checkpoint in DIR/checkpoints; the `eval` section
+Loads DIR/config.json and the parameters training kept for the lowest validation loss
+(DIR/best; `--config.eval.checkpoint=latest`: the latest in DIR/checkpoints); the `eval` section
 comes from the command line's config (defaults of the variant, with overrides). Writes
 OUT/metrics.json (OUT defaults to DIR/eval), bar charts (relative_location_error.png,
 pose_error.png) and filmstrips and videos of sample episodes under OUT/episodes/; give
@@ -31,7 +32,9 @@ def main(argv):
   config = runner.with_eval_section(checkpoints.load_config(FLAGS.workdir), FLAGS.config)
   params, step = checkpoints.load_params(config, FLAGS.workdir)
   out = cli.workdir(FLAGS.out or f'{FLAGS.workdir}/eval')
-  print(f'evaluating the checkpoint of step {step} in {FLAGS.workdir}')
+  best = config.eval.checkpoint == 'best' and step == checkpoints.best_step(FLAGS.workdir)
+  print(f'evaluating the {"best" if best else "latest"} parameters (step {step}) of '
+        f'{FLAGS.workdir}')
   results = runner.evaluate(config, params, out)
   print(figures.table(results, metrics.METRICS))
   print(f'wrote {out}/metrics.json, bar charts and episodes/')

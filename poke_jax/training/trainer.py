@@ -294,6 +294,7 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
                                          lambda b: global_array(b, batch_sharding))
     next_batch = lambda step: (next(batches),)
 
+  best = BestParams(workdir, t.best_metric, primary)
   log, writer = _open_logs(workdir, start) if primary else (_NoLog(), _NoLog())
   eval_fn = jax.jit(functools.partial(eval_step, config))
   end = t.num_steps if stop_after is None else min(stop_after, t.num_steps)
@@ -324,9 +325,10 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
             writer.add_scalar(f'train/{k}', v, done)
         bar.set_postfix(loss=f'{row["loss"]:.3f}', rate=f'{rate:.0f}/s')
         acc, tic, last = None, time.perf_counter(), done
-      if done % t.eval_every == 0 and done != end:
+      if done % t.eval_every == 0 and done != t.num_steps:
         val = evaluate(config, state.params, val_source, mesh, t.eval_batches, eval_fn)
         _log_eval(log, writer, done, val)
+        best.offer(done, state.params, val)
       if saving:
         manager.save(done, args=ocp.args.StandardSave(state))
       bar.update()
@@ -343,8 +345,14 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
     if manager.latest_step() != final:
       manager.save(final, args=ocp.args.StandardSave(state), force=True)
       manager.wait_until_finished()
+    # The last step is offered on the periodic evaluation's batches, like the others.
+    if best.step is None or best.step < final:
+      best.offer(final, state.params,
+                 evaluate(config, state.params, val_source, mesh, t.eval_batches, eval_fn))
     val = evaluate(config, state.params, val_source, mesh, 0, eval_fn)
     _log_eval(log, writer, final, val)
+    if best.step is not None:
+      summary.update(best=dict(step=best.step, metric=t.best_metric, value=best.value))
     d = config.data
     # Length: the most common class, 'no poke' (or a length bin, lengths being uniform).
     length_chance = max(val['no_poke_share'], (1 - val['no_poke_share']) / d.length_bins)
@@ -354,7 +362,57 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
   log.close()
   writer.close()
   manager.close()
+  best.close()
   return summary
+
+
+BEST_DIR, BEST_FILE = 'best', 'best.json'
+
+
+class BestParams:
+  """The parameters of the periodic validation with the lowest `metric`, kept in
+  WORKDIR/best (one orbax checkpoint of the parameters alone, at its step) with
+  WORKDIR/best.json ({step, metric, value}); a resumed run goes on from the value there.
+  The parameters are written before best.json names them, so best.json always names a
+  complete checkpoint. Every process offers the same (global) metrics; orbax saves
+  collectively and process 0 writes best.json."""
+
+  def __init__(self, workdir: pathlib.Path, metric: str, primary: bool = True):
+    self.metric, self.primary = metric, primary
+    self.path = workdir / BEST_FILE
+    self.step, self.value = None, math.inf
+    self.manager = None
+    if not metric:
+      return
+    if self.path.is_file():
+      record = json.loads(self.path.read_text())
+      if record.get('metric') == metric:
+        self.step, self.value = int(record['step']), float(record['value'])
+    self.manager = ocp.CheckpointManager(
+        (workdir / BEST_DIR).absolute(), options=ocp.CheckpointManagerOptions(max_to_keep=1))
+
+  def offer(self, step: int, params, val: dict[str, float]) -> bool:
+    """Keeps `params` if `val[metric]` is finite and below the best so far."""
+    if self.manager is None:
+      return False
+    if self.metric not in val:
+      raise ValueError(f'train.best_metric={self.metric!r} is not a validation metric: '
+                       f'choose from {", ".join(sorted(val))}')
+    value = float(val[self.metric])
+    if not math.isfinite(value) or value >= self.value:
+      return False
+    self.manager.save(step, args=ocp.args.StandardSave(params), force=True)
+    self.manager.wait_until_finished()
+    if self.primary:
+      tmp = self.path.with_suffix('.tmp')
+      tmp.write_text(json.dumps(dict(step=step, metric=self.metric, value=value)))
+      tmp.replace(self.path)
+    self.step, self.value = step, value
+    return True
+
+  def close(self):
+    if self.manager is not None:
+      self.manager.close()
 
 
 def _log_eval(log, writer, step, val):
