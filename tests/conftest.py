@@ -51,7 +51,7 @@ def tiny_dataset(tmp_path_factory):
 
 
 def pytest_collection_modifyitems(items):
-  """The notebook and entry-point runs go last: they reuse what the other tests compiled
-  through the persistent cache."""
-  last = ('test_notebook.py', 'test_entry_points.py')
+  """The entry points' runs (show_world, the notebook, train and evaluate) go last: they
+  reuse what the other tests compiled through the persistent cache."""
+  last = ('test_cli.py', 'test_notebook.py', 'test_entry_points.py')
   items.sort(key=lambda item: item.fspath.basename in last)

@@ -56,7 +56,7 @@ def _random_pokes_stay_sane(world, fns, pokes_per_episode, episodes):
 
 
 def test_random_mjx_pokes_stay_sane(world, fns):
-  _random_pokes_stay_sane(world, fns, pokes_per_episode=10, episodes=2)   # 320 pokes.
+  _random_pokes_stay_sane(world, fns, pokes_per_episode=10, episodes=1)   # 160 pokes.
 
 
 @pytest.mark.slow

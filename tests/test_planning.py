@@ -31,7 +31,7 @@ def evaluation(eval_config, tmp_path_factory):
   out = tmp_path_factory.mktemp('eval')
   params = planners.dummy_params(eval_config)
   results = runner.evaluate(eval_config, params, out, ('near', 'far'), PLANNERS, 2,
-                            verbose=False)
+                            verbose=False, release=False)   # Later tests reuse them.
   return results, out
 
 
@@ -84,31 +84,10 @@ def test_metrics_and_pictures_are_written(evaluation):
     assert (out / name).stat().st_size > 1000, name
 
 
-def test_episode_compiles_once_per_batch_size(evaluation, eval_config):
-  """One program serves every jittable planner, both suites of a world and weights
-  trained with any lambda; `release` drops it (the evaluation does, world by world)."""
-  del evaluation  # Its programs are in the persistent compilation cache.
-  world = runner.suite_world(eval_config, 'near')
-  assert runner.suite_world(eval_config, 'far') is world
-  params = planners.dummy_params(eval_config)
-  inverse = default.get_config('tiny')
-  with inverse.unlocked():
-    inverse.model.fwd_weight = 0.0
-    inverse.eval.num_episodes = 5
-  for suite, config in (('near', eval_config), ('far', inverse)):
-    tasks = runner.suite_tasks(config, suite, 2)[1]
-    for name in ('oracle', 'greedy', 'random'):
-      episodes.run(world, name, config, params, tasks)
-  fn = episodes.batched_episodes(world, eval_config)
-  assert episodes.batched_episodes(world, inverse) is fn and fn._cache_size() == 1
-  episodes.release(world)
-  assert episodes.batched_episodes(world, eval_config)._cache_size() == 0
-
-
 def test_forward_search_runs_and_stops_or_pokes(eval_config):
   params = planners.dummy_params(eval_config)
   results = runner.evaluate(eval_config, params, None, ('near',), ('forward_search',), 2,
-                            verbose=False)
+                            verbose=False, release=False)
   r = results['near']['forward_search']
   assert 0 <= r['num_pokes']['mean'] <= eval_config.eval.max_pokes
 
@@ -237,3 +216,25 @@ def test_oracle_contact_and_slide_on_model(world):
     slide_on = 0.0 if np.isinf(a) else (stroke / 0.4) ** 2 / (2 * a)
     np.testing.assert_allclose(end - (-contact - fr) + slide_on, gain * 0.06, atol=1e-6)
     assert not overshoots
+
+
+def test_episode_compiles_once_per_batch_size(evaluation, eval_config):
+  """One program serves every jittable planner, both suites of a world and weights
+  trained with any lambda; `release` drops it (the evaluation does, world by world).
+  Last in the module: the tests above reuse the evaluation's programs."""
+  del evaluation  # Its programs are kept (release=False).
+  world = runner.suite_world(eval_config, 'near')
+  assert runner.suite_world(eval_config, 'far') is world
+  params = planners.dummy_params(eval_config)
+  inverse = default.get_config('tiny')
+  with inverse.unlocked():
+    inverse.model.fwd_weight = 0.0
+    inverse.eval.num_episodes = 5
+  for suite, config in (('near', eval_config), ('far', inverse)):
+    tasks = runner.suite_tasks(config, suite, 2)[1]
+    for name in ('oracle', 'greedy', 'random'):
+      episodes.run(world, name, config, params, tasks)
+  fn = episodes.batched_episodes(world, eval_config)
+  assert episodes.batched_episodes(world, inverse) is fn and fn._cache_size() == 1
+  episodes.release(world)
+  assert episodes.batched_episodes(world, eval_config)._cache_size() == 0

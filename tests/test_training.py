@@ -134,8 +134,11 @@ def test_four_devices_and_two_processes_give_the_same_loss_as_one(tiny_dataset, 
   """Data parallelism over 4 devices of one process, and over 2 processes of 2 devices
   each (jax.distributed on CPU, gloo collectives), trains like one device."""
   _, data_dir, _ = tiny_dataset
-  losses = {}
-  for devices, processes in ((1, 1), (4, 1), (2, 2)):
+  # The one-device reference trains here, with the config the entry point builds.
+  trainer.train_and_evaluate(_config(data_dir), tmp_path / 'one')
+  rows = [json.loads(l) for l in (tmp_path / 'one' / 'metrics.jsonl').read_text().splitlines()]
+  losses = {(1, 1): [r['loss'] for r in rows if 'split' not in r]}
+  for devices, processes in ((4, 1), (2, 2)):
     work = tmp_path / f'd{devices}p{processes}'
     out = _train_processes(data_dir, work, devices, processes)
     summary, _ = json.JSONDecoder().raw_decode(out[out.index('{'):])

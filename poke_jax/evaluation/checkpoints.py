@@ -71,4 +71,9 @@ def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
       first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
       raise ValueError(f'checkpoint at step {step} in {workdir} does not fit the model of '
                        f'its config.json: {first[:200]}') from e
-  return (restored if params_only else restored.params), int(step)
+  # Host arrays: restored ones are committed to a device with a sharding, which jitted
+  # programs taking them would carry into their HLO, so that a planner program compiled
+  # for freshly initialized parameters would not be found in the persistent
+  # compilation cache for loaded ones (nor the other way round).
+  params = jax.device_get(restored if params_only else restored.params)
+  return params, int(step)

@@ -110,8 +110,12 @@ def _concat(trajectories: Sequence[dict]) -> dict:
 
 def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.Path | None,
              suites: Sequence[str] | None = None, planners: Sequence[str] | None = None,
-             num_episodes: int | None = None, verbose: bool = True) -> dict:
+             num_episodes: int | None = None, verbose: bool = True,
+             release: bool = True) -> dict:
   """Runs planners on suites; writes OUT_DIR/metrics.json and pictures unless None.
+
+  `release=False` keeps each world's compiled programs for later calls in this process
+  (the default frees them once the world's work is done; see below).
 
   Returns {suite: {planner: summary}}, each summary `metrics.summarize`'s (means and
   medians with bootstrap intervals, per-object breakdown) plus the per-episode values
@@ -141,7 +145,8 @@ def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.P
                                                 seed=ev.seed)
               for suite, i, tasks in work for planner in planners}
     finally:
-      episodes.release(world)
+      if release:
+        episodes.release(world)
 
   done = {}
   with futures.ThreadPoolExecutor(_threads(len(jobs))) as threads:
