@@ -95,6 +95,22 @@ def test_non_finite_loss_names_the_step(tiny_dataset, tmp_path):
     trainer.train_and_evaluate(config, tmp_path)
 
 
+def test_resuming_with_a_model_that_does_not_fit_keeps_the_run(tiny_dataset, tmp_path):
+  _, data_dir, _ = tiny_dataset
+  config = _config(data_dir)
+  trainer.train_and_evaluate(config, tmp_path)
+  written = (tmp_path / 'config.json').read_text()
+  other = _config(data_dir)
+  with other.unlocked():
+    other.model.inverse_hidden = 32
+  with pytest.raises(ValueError, match=f'step 6 in {tmp_path} does not fit the model'):
+    trainer.train_and_evaluate(other, tmp_path)
+  assert (tmp_path / 'config.json').read_text() == written
+  params, step = checkpoints.load_params(checkpoints.load_config(tmp_path), tmp_path,
+                                         which='latest')
+  assert step == 6 and params
+
+
 def test_dataset_that_does_not_fit_the_model(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
   config = _config(data_dir)

@@ -256,8 +256,6 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
   sources = dataset.load(data_dir)
   train_source, val_source = sources['train'], sources['validation']
   _check_dataset(config, train_source)
-  if primary:
-    (workdir / 'config.json').write_text(config.to_json_best_effort(indent=2, sort_keys=True))
 
   mesh = Mesh(np.asarray(devices), ('data',))
   replicated, batch_sharding = NamedSharding(mesh, P()), NamedSharding(mesh, P('data'))
@@ -268,10 +266,21 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
                                            save_interval_steps=t.checkpoint_every))
   if manager.latest_step() is not None:
     abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, state)
-    state = manager.restore(manager.latest_step(), args=ocp.args.StandardRestore(abstract))
+    try:
+      state = manager.restore(manager.latest_step(), args=ocp.args.StandardRestore(abstract))
+    except (ValueError, KeyError, TypeError) as e:
+      manager.close()
+      first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+      raise ValueError(f'checkpoint at step {manager.latest_step()} in {workdir} does not fit '
+                       f'the model of this config ({first[:160]}): resume with the config of '
+                       f'{workdir / "config.json"} or train in another workdir') from e
     if primary:
       print(f'resumed from step {int(to_host(state.step))}')
   start = int(to_host(state.step))
+  # Written once the run's checkpoints are known to fit it, so that a command that fails
+  # leaves a finished run's config.json as it was.
+  if primary:
+    (workdir / 'config.json').write_text(config.to_json_best_effort(indent=2, sort_keys=True))
 
   on_device = t.data_on_device == 'device' or (
       t.data_on_device == 'auto' and input_pipeline.nbytes(train_source) <= t.max_device_bytes)
