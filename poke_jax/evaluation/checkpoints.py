@@ -49,9 +49,10 @@ def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
     which = config.get('eval', {}).get('checkpoint', 'best')
   if which not in ('best', 'latest'):
     raise ValueError(f"eval.checkpoint={which!r}: choose 'best' or 'latest'")
-  params_only = step is None and which == 'best' and best_step(workdir) is not None
+  kept = best_step(workdir) if step is None and which == 'best' else None
+  params_only = kept is not None
   if params_only:
-    directory, step = (workdir / 'best').absolute(), best_step(workdir)
+    directory, step = (workdir / 'best').absolute(), kept
   else:
     directory = (workdir / 'checkpoints').absolute()
   if not directory.is_dir():
@@ -63,14 +64,8 @@ def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
                               + ('' if step is None else f' at step {step}')
                               + (' in best/' if params_only else ''))
     state = trainer.create_train_state(config, jax.random.PRNGKey(0))
-    target = state.params if params_only else state
-    abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, target)
-    try:
-      restored = manager.restore(step, args=ocp.args.StandardRestore(abstract))
-    except (ValueError, KeyError, TypeError) as e:
-      first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-      raise ValueError(f'checkpoint at step {step} in {workdir} does not fit the model of '
-                       f'its config.json: {first[:200]}') from e
+    restored = trainer.restore(manager, step, state.params if params_only else state, workdir,
+                               'its config.json')
   # Host arrays: restored ones are committed to a device with a sharding, which jitted
   # programs taking them would carry into their HLO, so that a planner program compiled
   # for freshly initialized parameters would not be found in the persistent

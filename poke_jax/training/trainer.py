@@ -265,15 +265,13 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
       options=ocp.CheckpointManagerOptions(max_to_keep=t.keep_checkpoints,
                                            save_interval_steps=t.checkpoint_every))
   if manager.latest_step() is not None:
-    abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, state)
     try:
-      state = manager.restore(manager.latest_step(), args=ocp.args.StandardRestore(abstract))
-    except (ValueError, KeyError, TypeError) as e:
+      state = restore(manager, manager.latest_step(), state, workdir, 'this config',
+                      f'resume with the config of {workdir / "config.json"} or train in '
+                      'another workdir')
+    except ValueError:
       manager.close()
-      first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-      raise ValueError(f'checkpoint at step {manager.latest_step()} in {workdir} does not fit '
-                       f'the model of this config ({first[:160]}): resume with the config of '
-                       f'{workdir / "config.json"} or train in another workdir') from e
+      raise
     if primary:
       print(f'resumed from step {int(to_host(state.step))}')
   start = int(to_host(state.step))
@@ -354,12 +352,13 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
     if manager.latest_step() != final:
       manager.save(final, args=ocp.args.StandardSave(state), force=True)
       manager.wait_until_finished()
-    # The last step is offered on the periodic evaluation's batches, like the others.
-    if best.step is None or best.step < final:
-      best.offer(final, state.params,
-                 evaluate(config, state.params, val_source, mesh, t.eval_batches, eval_fn))
     val = evaluate(config, state.params, val_source, mesh, 0, eval_fn)
     _log_eval(log, writer, final, val)
+    # The last step is offered on the periodic evaluation's batches, like the others.
+    if best.enabled and (best.step is None or best.step < final):
+      whole = t.eval_batches <= 0 or t.eval_batches >= len(val_source) // t.eval_batch_size
+      best.offer(final, state.params, val if whole else evaluate(
+          config, state.params, val_source, mesh, t.eval_batches, eval_fn))
     if best.step is not None:
       summary.update(best=dict(step=best.step, metric=t.best_metric, value=best.value))
     d = config.data
@@ -373,6 +372,19 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
   manager.close()
   best.close()
   return summary
+
+
+def restore(manager: ocp.CheckpointManager, step: int, target, workdir: pathlib.Path,
+            whose: str, hint: str = ''):
+  """`target`'s pytree (a TrainState or its parameters) restored from checkpoint `step`;
+  a checkpoint that does not fit it is a ValueError naming the step and the workdir."""
+  abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, target)
+  try:
+    return manager.restore(step, args=ocp.args.StandardRestore(abstract))
+  except (ValueError, KeyError, TypeError) as e:
+    first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    raise ValueError(f'checkpoint at step {step} in {workdir} does not fit the model of '
+                     f'{whose}: {first[:200]}' + (f'; {hint}' if hint else '')) from e
 
 
 BEST_DIR, BEST_FILE = 'best', 'best.json'
@@ -400,9 +412,13 @@ class BestParams:
     self.manager = ocp.CheckpointManager(
         (workdir / BEST_DIR).absolute(), options=ocp.CheckpointManagerOptions(max_to_keep=1))
 
+  @property
+  def enabled(self) -> bool:
+    return self.manager is not None
+
   def offer(self, step: int, params, val: dict[str, float]) -> bool:
     """Keeps `params` if `val[metric]` is finite and below the best so far."""
-    if self.manager is None:
+    if not self.enabled:
       return False
     if self.metric not in val:
       raise ValueError(f'train.best_metric={self.metric!r} is not a validation metric: '
