@@ -73,13 +73,19 @@ for part in "$@"; do
     poker) # A learned poker at the paper's scale: $PAIRS pokes (default the gpu variant's
       # 100K) generated with the C engine on the host's cores (rendered on the GPU), then the
       # runs of $POKER (experiments/sweep.py syntax) of $VARIANT (default gpu; tiny for a
-      # dry run on a CPU), each evaluated in closed loop on the suites of $EVALUATE (default
-      # near,far,single; '' trains only, and a later call evaluates the finished runs) over
-      # all object pools with $EPISODES tasks a suite, beside the $BASELINES (default
-      # blob,random); the whole log in $OUT/poker.log as it runs, JSON lines in
-      # $OUT/poker.jsonl, each stage's wall seconds in $OUT/poker_times.txt, the runs'
-      # metrics.jsonl and eval/metrics.json in $OUT/poker_runs.tar.gz.
-      out=${OUT:-/tmp}; pairs=${PAIRS:-100000}; variant=${VARIANT:-gpu}
+      # dry run on a CPU), each with the seeds $SEEDS (default 0); then, unless $EVALUATE is
+      # '' (train only: a later call on the same machine evaluates the finished runs, whose
+      # training then resumes at its end), all runs evaluated together in closed loop
+      # (`evaluate --workdirs`: the same tasks and compiled programs) on the suites of
+      # $EVALUATE (default near,far,single) over all object pools with $EPISODES tasks a
+      # suite, beside the $BASELINES (default blob,random). The whole log in
+      # $OUT/poker.log as it runs, training JSON lines in $OUT/poker.jsonl, each stage's wall
+      # seconds in $OUT/poker_times.txt, the runs' metrics.jsonl and best.json in
+      # $OUT/poker_runs.tar.gz, the evaluation in $OUT/poker_eval.json and its paired
+      # comparisons with blob in $OUT/poker_paired.txt.
+      out=${OUT:-/tmp}; pairs=${PAIRS:-100000}; variant=${VARIANT:-gpu}; runs=/tmp/poker$pairs
+      baselines=${BASELINES-blob,random}
+      export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
       start=$SECONDS
       python3 -m poke_jax.experiments.generate --workdir /tmp/gpu$pairs \
         --config=poke_jax/configs/default.py:$variant --config.data.backend=mujoco \
@@ -87,13 +93,24 @@ for part in "$@"; do
       echo "generate $pairs pairs (mujoco backend): $((SECONDS - start)) s" | tee -a "$out/poker_times.txt"
       start=$SECONDS
       python3 experiments/sweep.py --variant $variant --data_dir /tmp/gpu$pairs/data \
-        --out /tmp/poker$pairs --evaluate "${EVALUATE-near,far,single}" --episodes ${EPISODES:-64} \
-        --baselines "${BASELINES-blob,random}" ${POKER:-joint} 2>&1 | filter \
+        --out $runs --seeds "${SEEDS:-0}" ${POKER:-joint} 2>&1 | filter \
         | tee -a "$out/poker.log" | grep '^{' | tee -a "$out/poker.jsonl"
-      echo "sweep ${POKER:-joint} (evaluate '${EVALUATE-near,far,single}'): $((SECONDS - start)) s" \
-        | tee -a "$out/poker_times.txt"
-      (cd /tmp && tar czf "$out/poker_runs.tar.gz" $(cd /tmp && ls -d poker$pairs/*/metrics.jsonl \
-        poker$pairs/*/eval/metrics.json poker$pairs/baselines/metrics.json 2>/dev/null));;
+      echo "train ${POKER:-joint} seeds ${SEEDS:-0}: $((SECONDS - start)) s" | tee -a "$out/poker_times.txt"
+      (cd /tmp && tar czf "$out/poker_runs.tar.gz" $(ls -d poker$pairs/*/metrics.jsonl \
+        poker$pairs/*/best.json poker$pairs/*/config.json 2>/dev/null))
+      if [ -n "${EVALUATE-near,far,single}" ]; then
+        start=$SECONDS
+        dirs=$(for spec in ${POKER:-joint}; do for s in $(echo ${SEEDS:-0} | tr , " "); do
+          echo -n "$runs/${spec%%:*}_s$s,"; done; done | tr ',' '\n' | grep . | paste -sd,)
+        python3 -m poke_jax.experiments.evaluate --workdirs "$dirs" --out $runs/eval \
+          --config=poke_jax/configs/default.py:$variant \
+          --config.eval.suites="${EVALUATE-near,far,single}" --config.eval.num_episodes=${EPISODES:-64} \
+          --config.eval.planners="greedy${baselines:+,$baselines}" 2>&1 | filter | tee -a "$out/poker.log"
+        cp $runs/eval/metrics.json "$out/poker_eval.json"
+        python3 experiments/compare_planners.py $runs/eval/metrics.json | tee "$out/poker_paired.txt"
+        echo "evaluate $dirs on ${EVALUATE-near,far,single}: $((SECONDS - start)) s" \
+          | tee -a "$out/poker_times.txt"
+      fi;;
     framing) # Camera framing and image size at the main job's scale (15K pokes, 1,000
       # steps of the default config): a dataset and a training run per "camera size conv1
       # kernel stride" of $FRAMINGS; validation per head in $OUT/framing.jsonl.

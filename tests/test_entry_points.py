@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -26,13 +27,27 @@ def test_train_ends_with_a_short_evaluation_then_evaluate_loads_it(tiny_dataset,
   assert 'greedy' in out.stdout and 'blob' in out.stdout
   short = json.loads((work / 'eval' / 'after_training' / 'metrics.json').read_text())
   assert set(short) == {'near', 'far'} and set(short['near']) == {'greedy', 'blob'}
-  out = _run('poke_jax.experiments.evaluate', TINY, f'--workdir={work}',
+  # Two runs evaluated together (here the same run twice): the model's planner per run.
+  twin = tmp_path / 'twin'
+  shutil.copytree(work, twin)
+  evals = tmp_path / 'evals'
+  out = _run('poke_jax.experiments.evaluate', TINY, f'--workdirs={work},{twin}', f'--out={evals}',
              '--config.eval.suites=near', '--config.eval.planners=greedy,oracle',
              '--config.eval.num_episodes=2')
   assert out.returncode == 0, out.stderr[-3000:]
-  stored = json.loads((work / 'eval' / 'metrics.json').read_text())
+  stored = json.loads((evals / 'metrics.json').read_text())
+  assert set(stored['near']) == {'greedy@run', 'greedy@twin', 'oracle'}
   assert stored['near']['oracle']['num_episodes'] == 2
-  assert (work / 'eval' / 'relative_location_error.png').is_file()
+  assert stored['near']['greedy@run']['episodes'] == stored['near']['greedy@twin']['episodes']
+  assert (evals / 'relative_location_error.png').is_file()
+
+
+def test_evaluate_several_runs_needs_out_and_distinct_names(tmp_path):
+  out = _run('poke_jax.experiments.evaluate', TINY, f'--workdirs={tmp_path}/a,{tmp_path}/b')
+  assert out.returncode == 1 and out.stderr.strip().splitlines()[-1].startswith('error: --workdirs needs --out')
+  out = _run('poke_jax.experiments.evaluate', TINY, f'--workdirs={tmp_path}/a/x,{tmp_path}/b/x',
+             f'--out={tmp_path}/o')
+  assert out.returncode == 1 and 'must differ' in out.stderr.strip().splitlines()[-1]
 
 
 def test_evaluate_without_a_run_names_the_workdir(tmp_path):

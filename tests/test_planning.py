@@ -35,6 +35,21 @@ def evaluation(eval_config, tmp_path_factory):
   return results, out
 
 
+def test_several_models_share_tasks_and_programs(evaluation, eval_config):
+  """Each parameter set gets its own greedy results; the model-free planners run once; a
+  set equal to the fixture's reproduces its episodes."""
+  results, _ = evaluation
+  params = planners.dummy_params(eval_config)
+  other = jax.tree_util.tree_map(lambda x: -x, params)
+  both = runner.evaluate_models(eval_config, {'a': params, 'b': other}, None, ('near',),
+                                ('greedy', 'random'), 2, verbose=False, release=False)
+  assert list(both['near']) == ['greedy@a', 'greedy@b', 'random']
+  assert both['near']['greedy@a']['episodes'] == results['near']['greedy']['episodes']
+  assert both['near']['random']['episodes'] == results['near']['random']['episodes']
+  with pytest.raises(ValueError, match='at least one'):
+    runner.evaluate_models(eval_config, {}, None, ('near',), ('greedy',), 2)
+
+
 def test_suites_are_seeded_and_shaped(eval_config):
   world = runner.suite_world(eval_config, 'near')
   a = tasks_lib.make_suite(world, 'near', 3, seed=1, max_poke=0.12)

@@ -2,6 +2,11 @@
 
   results = runner.evaluate(config, params, out_dir)      # every eval.suites x eval.planners
   print(figures.table(results, metrics.METRICS))
+  results = runner.evaluate_models(config, {'joint': p1, 'inverse': p2}, out_dir)
+
+`evaluate_models` scores several parameter sets (seeds, checkpoints, models of one
+architecture) in one process: the planners that use a model run once per set, labelled
+`greedy@joint`, on the very same tasks and compiled programs; the others run once.
 
 Each suite's tasks come from `tasks.make_suite` with `eval.seed`, spread over the object
 pools `eval.pools` (by default all of the suite's objects), so every planner (and every
@@ -121,11 +126,33 @@ def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.P
   medians with bootstrap intervals, per-object breakdown) plus the per-episode values
   (`episodes`: each metric's list and the target objects), so that runs can be pooled.
   """
+  return evaluate_models(config, {None: params}, out_dir, suites, planners, num_episodes,
+                         verbose, release)
+
+
+def label(planner: str, model: str | None) -> str:
+  """The results key of `planner` run with the parameters named `model` (None: one set)."""
+  return planner if model is None or not planners_lib.uses_model(planner) else f'{planner}@{model}'
+
+
+def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
+                    suites: Sequence[str] | None = None, planners: Sequence[str] | None = None,
+                    num_episodes: int | None = None, verbose: bool = True,
+                    release: bool = True) -> dict:
+  """`evaluate` for several parameter sets {name: params} of `config`'s model on the same
+  tasks: each planner that uses a model runs once per set (results key
+  `label(planner, name)`), the others once; each world compiles once for all of them.
+  """
+  if not models:
+    raise ValueError('evaluate_models needs at least one parameter set')
   ev = config.eval
   suites = names(ev.suites if suites is None else suites)
   planners = names(ev.planners if planners is None else planners)
   num = ev.num_episodes if num_episodes is None else num_episodes
   validate(config, suites, planners)
+  first = next(iter(models.values()))
+  labels = [label(p, name) for p in planners
+            for name in (models if planners_lib.uses_model(p) else [None])]
   if out_dir is not None:
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -141,9 +168,14 @@ def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.P
   def run_world(job):
     world, work = job
     try:
-      return {(suite, planner, i): episodes.run(world, planner, config, params, tasks,
-                                                seed=ev.seed)
-              for suite, i, tasks in work for planner in planners}
+      out = {}
+      for suite, i, tasks in work:
+        for planner in planners:
+          sets = models.items() if planners_lib.uses_model(planner) else [(None, first)]
+          for name, params in sets:
+            out[suite, label(planner, name), i] = episodes.run(world, planner, config, params,
+                                                               tasks, seed=ev.seed)
+      return out
     finally:
       if release:
         episodes.release(world)
@@ -160,7 +192,7 @@ def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.P
     objects = np.concatenate([np.asarray(w.object_names)[i]
                               for (w, _), i in zip(suite_parts, targets)])
     results[suite] = {}
-    for planner in planners:
+    for planner in labels:
       traj = _concat([done[suite, planner, i] for i in range(len(suite_parts))])
       per_episode = metrics_lib.episode_metrics(traj, long_axis, ev.success_distance)
       summary = metrics_lib.summarize(per_episode, objects)
@@ -194,6 +226,6 @@ def write_outputs(out_dir: pathlib.Path, results: dict, trajectories: dict,
   for (suite, planner), (world, traj) in trajectories.items():
     project = lambda p, r=world.renderer: np.asarray(r.project(p))
     for i in range(min(num_films, len(traj['num_pokes']))):
-      name = f'{suite}_{planner}_{i}'
+      name = f'{suite}_{planner.replace("@", "-")}_{i}'
       viz.write_png(films / f'{name}.png', figures.filmstrip(traj, i, project))
       figures.write_video(films / f'{name}.mp4', traj, i, project)
