@@ -51,8 +51,19 @@ def test_unknown_object(tmp_path):
 
 def test_mistyped_config_field(tmp_path):
   result = _run('show_world', TINY, '--config.sim.num_objcts=2', '--workdir', str(tmp_path))
-  assert result.returncode != 0
-  assert 'num_objcts' in result.stderr
+  assert result.returncode == 1
+  assert result.stderr.strip().splitlines() == [
+      'error: no config field num_objcts Did you mean "num_objects" instead of "num_objcts"?']
+  result = _run('show_world', TINY, '--config.sim.num_objects=two', '--workdir', str(tmp_path))
+  assert result.returncode == 1 and len(result.stderr.strip().splitlines()) == 1
+  assert _error_lines(result)[0].startswith('error: flag --config.sim.num_objects=two')
+
+
+def test_reversed_poke_length(tmp_path):
+  result = _run('generate', TINY, '--config.sim.poke_length=(0.1,0.02)', '--workdir', str(tmp_path))
+  assert result.returncode == 1
+  assert _error_lines(result) == ['error: sim.poke_length=(0.1, 0.02) must be (shortest, '
+                                  'longest) with 0 < shortest <= longest']
 
 
 @pytest.mark.parametrize('flag', ['--batch=0', '--repeats=-1'])

@@ -11,6 +11,7 @@ metadata; `check_existing` refuses to mix datasets of different configs.
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -24,6 +25,7 @@ import numpy as np
 import tensorflow_datasets as tfds
 import tqdm
 
+from poke_jax import locks
 from poke_jax.data import collect
 from poke_jax.data import tfds_compat
 from poke_jax.sim import render as render_lib
@@ -229,6 +231,10 @@ def validate(config) -> None:
   resolve_backend(config)
   world_lib.num_pools(config.sim)  # Unknown objects.
   render_lib.check_image_size(config.render.height, config.render.width)
+  lo, hi = (float(v) for v in config.sim.poke_length)
+  if not 0 < lo <= hi:
+    raise ValueError(f'sim.poke_length=({lo:g}, {hi:g}) must be (shortest, longest) with '
+                     f'0 < shortest <= longest')
   if not 0 <= config.data.no_poke_fraction < 1:
     raise ValueError(f'data.no_poke_fraction={config.data.no_poke_fraction} must be in [0, 1)')
   if config.data.no_poke_distance < 0 or config.data.no_poke_turn < 0:
@@ -246,15 +252,25 @@ def generate(config, data_dir: pathlib.Path) -> str:
   """Builds the dataset into `data_dir` unless it is complete; returns a summary line."""
   data_dir = pathlib.Path(data_dir)
   validate(config)
-  if check_existing(config, data_dir):
-    return f'dataset already complete at {data_dir / NAME}'
-  # Leftovers of interrupted runs: TFDS never renamed them, so they are not datasets.
-  for stale in (data_dir / NAME).glob('incomplete.*'):
-    shutil.rmtree(stale)
-  b = builder(config, data_dir)
-  start = time.perf_counter()
-  b.download_and_prepare()
-  seconds = time.perf_counter() - start
+  with locks.hold(data_dir, 'generate'):
+    if check_existing(config, data_dir):
+      return f'dataset already complete at {data_dir / NAME}'
+    # Leftovers of interrupted runs (no live process holds the lock): TFDS never renamed
+    # them, so they are not datasets.
+    for stale in (data_dir / NAME).glob('incomplete.*'):
+      shutil.rmtree(stale)
+    b = builder(config, data_dir)
+    start = time.perf_counter()
+    try:
+      b.download_and_prepare()
+    except (OSError, RuntimeError) as e:
+      if not _disk_full(e):
+        raise
+      for partial in (data_dir / NAME).glob('incomplete.*'):
+        shutil.rmtree(partial, ignore_errors=True)
+      raise OSError(f'no space left on the device of {data_dir} while writing the dataset; '
+                    f'the partial data is removed') from None
+    seconds = time.perf_counter() - start
   total = sum(s.num_examples for s in b.info.splits.values())
   backend = resolve_backend(config)
   if backend == 'mjx':
@@ -263,6 +279,16 @@ def generate(config, data_dir: pathlib.Path) -> str:
   else:
     where = f'{config.data.num_threads or os.cpu_count()} thread(s)'
   return f'[{backend}, {where}] ' + b.stats.summary(seconds, total)
+
+
+def _disk_full(error: BaseException) -> bool:
+  """Whether `error` (or an error it came from) says the disk is full: TFDS and
+  array_record report it as OSError ENOSPC or as a RuntimeError with the C library's text."""
+  while error is not None:
+    if getattr(error, 'errno', None) == errno.ENOSPC or 'No space left' in str(error):
+      return True
+    error = error.__cause__ or error.__context__
+  return False
 
 
 def stored_config(data_dir: str | pathlib.Path):

@@ -22,15 +22,23 @@ def load_config(workdir: str | pathlib.Path) -> ml_collections.ConfigDict:
   return ml_collections.ConfigDict(json.loads(path.read_text()))
 
 
-def best_step(workdir: str | pathlib.Path) -> int | None:
-  """The step of the parameters training kept as its best (WORKDIR/best.json), or None."""
+def _best_record(workdir: str | pathlib.Path) -> dict:
+  """WORKDIR/best.json ({step, metric, value, digest}), {} if there is none."""
   path = pathlib.Path(workdir) / 'best.json'
   if not path.is_file():
-    return None
+    return {}
   try:
-    return int(json.loads(path.read_text())['step'])
+    record = json.loads(path.read_text())
+    int(record['step'])
+    return record
   except (ValueError, KeyError, TypeError):
     raise ValueError(f'{path} is not a best-checkpoint record (step, metric, value)') from None
+
+
+def best_step(workdir: str | pathlib.Path) -> int | None:
+  """The step of the parameters training kept as its best (WORKDIR/best.json), or None."""
+  record = _best_record(workdir)
+  return int(record['step']) if record else None
 
 
 def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
@@ -64,11 +72,16 @@ def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
                               + ('' if step is None else f' at step {step}')
                               + (' in best/' if params_only else ''))
     state = trainer.create_train_state(config, jax.random.PRNGKey(0))
+    expected = (_best_record(workdir).get('digest') if params_only
+                else trainer.Digests(workdir).get(step))
     restored = trainer.restore(manager, step, state.params if params_only else state, workdir,
-                               'its config.json')
+                               'its config.json', expected_digest=expected)
   # Host arrays: restored ones are committed to a device with a sharding, which jitted
   # programs taking them would carry into their HLO, so that a planner program compiled
   # for freshly initialized parameters would not be found in the persistent
   # compilation cache for loaded ones (nor the other way round).
   params = jax.device_get(restored if params_only else restored.params)
+  if not trainer.all_finite(params):
+    raise ValueError(f'the parameters of step {step} in {workdir} are not finite: the run '
+                     f'diverged; train it again (e.g. with a lower train.learning_rate)')
   return params, int(step)

@@ -21,8 +21,7 @@ from ml_collections import config_flags
 DEFAULT_CONFIG = str(pathlib.Path(__file__).resolve().parents[1] / 'configs' / 'default.py')
 
 # Errors that mean "the input (or the run it leads to) is wrong", reported in one line.
-USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, PermissionError, KeyError,
-               FloatingPointError)
+USER_ERRORS = (ValueError, OSError, KeyError, FloatingPointError)
 
 
 class UserError(Exception):
@@ -51,6 +50,20 @@ def workdir(path: str | None) -> pathlib.Path:
   return p
 
 
+def _parse_flags(argv: list[str]) -> list[str]:
+  """absl's flag parsing, with a bad flag or config override (a mistyped field, a value
+  of the wrong type) answered by one line on stderr and exit code 1."""
+  try:
+    return flags.FLAGS(argv)
+  except (flags.Error, AttributeError, KeyError, TypeError, ValueError) as e:
+    message = str(e.args[0] if e.args else e).replace('\\n', ' ').replace("\\'", "'")
+    message = ' '.join(message.split())
+    if isinstance(e, AttributeError):   # ml_collections' answer to a mistyped field.
+      message = 'no config field ' + message.replace("'", '')
+    print(f'error: {message}', file=sys.stderr)
+    sys.exit(1)
+
+
 def run(main: Callable[[list[str]], None]) -> None:
   """absl's app.run with the project's errors shown as `error: ...` and exit code 1."""
   def guarded(argv):
@@ -61,4 +74,4 @@ def run(main: Callable[[list[str]], None]) -> None:
       message = e.args[0] if isinstance(e, KeyError) and e.args else e
       print(f'error: {message}', file=sys.stderr)
       sys.exit(1)
-  app.run(guarded)
+  app.run(guarded, flags_parser=_parse_flags)

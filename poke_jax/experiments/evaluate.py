@@ -22,6 +22,7 @@ import pathlib
 
 from absl import flags
 
+from poke_jax import locks
 from poke_jax.evaluation import checkpoints
 from poke_jax.evaluation import figures
 from poke_jax.evaluation import metrics
@@ -65,14 +66,16 @@ def main(argv):
       models[name] = params
       print(f'evaluating {what} as {name}')
     out = cli.workdir(FLAGS.out)
-    results = runner.evaluate_models(config, models, out)
+    with locks.hold(out, 'evaluate'):
+      results = runner.evaluate_models(config, models, out)
   else:
     if not FLAGS.workdir:
       raise cli.UserError('--workdir is required: the training run to evaluate')
     config, params, what = load(FLAGS.workdir)
     out = cli.workdir(FLAGS.out or f'{FLAGS.workdir}/eval')
     print(f'evaluating {what}')
-    results = runner.evaluate(config, params, out)
+    with locks.hold(out, 'evaluate'):
+      results = runner.evaluate(config, params, out)
   print(figures.table(results, metrics.METRICS))
   print(f'wrote {out}/metrics.json, bar charts and episodes/')
 

@@ -16,7 +16,9 @@ checkpoints collectively. The workdir must be on a filesystem that every host se
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import hashlib
 import json
 import math
 import pathlib
@@ -35,6 +37,7 @@ from flax.training import train_state
 from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
+from poke_jax import locks
 from poke_jax.data import dataset
 from poke_jax.models import losses
 from poke_jax.models import poke_model
@@ -47,7 +50,11 @@ class TrainState(train_state.TrainState):
 
 
 class NonFiniteLoss(FloatingPointError):
-  """The loss became NaN or Inf."""
+  """The loss (or the parameters) became NaN or Inf."""
+
+
+class CorruptCheckpoint(ValueError):
+  """A checkpoint that cannot be read or whose contents differ from their digest."""
 
 
 def make_optimizer(config: ml_collections.ConfigDict) -> optax.GradientTransformation:
@@ -155,7 +162,8 @@ def _check_dataset(config, source) -> None:
   if stored is not None:
     pairs = [(f'data.{k}', stored.data[k], config.data[k])
              for k in ('location_grid', 'angle_bins', 'length_bins')]
-    pairs += [(f'sim.{k}', tuple(np.ravel(stored.sim[k])), tuple(np.ravel(config.sim[k])))
+    floats = lambda v: tuple(float(x) for x in np.ravel(v))
+    pairs += [(f'sim.{k}', floats(stored.sim[k]), floats(config.sim[k]))
               for k in ('poke_length', 'arena_half')]
     for name, theirs, ours in pairs:
       if theirs != ours:
@@ -238,7 +246,13 @@ def _open_logs(workdir: pathlib.Path, start: int):
 
 def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
                        stop_after: int | None = None) -> dict[str, Any]:
-  """Trains (resuming from the latest checkpoint) and evaluates; returns a summary.
+  """Trains (resuming from the latest good checkpoint) and evaluates; returns a summary.
+
+  The workdir is locked for the run (`locks.hold`, by process 0): a second run on it is
+  a `locks.WorkdirBusy` error. A checkpoint is saved only if the parameters are finite,
+  with a digest of its contents (WORKDIR/checkpoint_digests.json) that restoring checks;
+  a latest checkpoint that is unreadable or differs from its digest is moved to
+  WORKDIR/corrupt_checkpoints/ and the run resumes from the newest good one, saying so.
 
   Args:
     config: the full config.
@@ -247,6 +261,12 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
     stop_after: stop after this global step (as if killed), for tests.
   """
   workdir = pathlib.Path(workdir)
+  lock = locks.hold(workdir, 'train') if jax.process_index() == 0 else contextlib.nullcontext()
+  with lock:
+    return _train_and_evaluate(config, workdir, stop_after)
+
+
+def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   t = config.train
   devices = jax.devices()
   primary = jax.process_index() == 0
@@ -264,11 +284,10 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
       (workdir / 'checkpoints').absolute(),
       options=ocp.CheckpointManagerOptions(max_to_keep=t.keep_checkpoints,
                                            save_interval_steps=t.checkpoint_every))
+  digests = Digests(workdir, primary)
   if manager.latest_step() is not None:
     try:
-      state = restore(manager, manager.latest_step(), state, workdir, 'this config',
-                      f'resume with the config of {workdir / "config.json"} or train in '
-                      'another workdir')
+      state, manager = _resume(manager, state, workdir, digests, primary)
     except ValueError:
       manager.close()
       raise
@@ -312,8 +331,8 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
   try:
     for step in range(start, end):
       state, metrics = jitted(state, *next_batch(step))
-      acc = (_Accumulator.empty(metrics) if acc is None else acc).add(metrics, step)
-      done = step + 1
+      done = step + 1   # Steps are counted from 1, as in metrics.jsonl.
+      acc = (_Accumulator.empty(metrics) if acc is None else acc).add(metrics, done)
       saving = manager.should_save(done)
       bad_step = int(to_host(acc.bad_step)) if saving else -1
       if bad_step >= 0:  # Never checkpoint a non-finite state.
@@ -337,8 +356,16 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
         _log_eval(log, writer, done, val)
         best.offer(done, state.params, val)
       if saving:
-        manager.save(done, args=ocp.args.StandardSave(state))
+        _save(manager, digests, done, state)
       bar.update()
+  except BaseException:
+    # Saves in flight finish (no orbax temporaries are left), then the error goes on.
+    manager.wait_until_finished()
+    manager.close()
+    best.close()
+    log.close()
+    writer.close()
+    raise
   finally:
     bar.close()
     if batches is not None:
@@ -350,7 +377,7 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
                  processes=jax.process_count())
   if final >= t.num_steps:
     if manager.latest_step() != final:
-      manager.save(final, args=ocp.args.StandardSave(state), force=True)
+      _save(manager, digests, final, state, force=True)
       manager.wait_until_finished()
     val = evaluate(config, state.params, val_source, mesh, 0, eval_fn)
     _log_eval(log, writer, final, val)
@@ -374,17 +401,109 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
   return summary
 
 
+def _first_line(e: BaseException) -> str:
+  text = str(e).strip()
+  return (text.splitlines()[0] if text else type(e).__name__)[:200]
+
+
 def restore(manager: ocp.CheckpointManager, step: int, target, workdir: pathlib.Path,
-            whose: str, hint: str = ''):
-  """`target`'s pytree (a TrainState or its parameters) restored from checkpoint `step`;
-  a checkpoint that does not fit it is a ValueError naming the step and the workdir."""
+            whose: str, hint: str = '', expected_digest: str | None = None):
+  """`target`'s pytree (a TrainState or its parameters) restored from checkpoint `step`.
+
+  A checkpoint that does not fit `target` is a ValueError naming the step and the
+  workdir; one that cannot be read, or whose contents differ from `expected_digest`
+  (`digest` at save time; None: not checked), is a CorruptCheckpoint.
+  """
   abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, target)
   try:
-    return manager.restore(step, args=ocp.args.StandardRestore(abstract))
+    restored = manager.restore(step, args=ocp.args.StandardRestore(abstract))
   except (ValueError, KeyError, TypeError) as e:
-    first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
     raise ValueError(f'checkpoint at step {step} in {workdir} does not fit the model of '
-                     f'{whose}: {first[:200]}' + (f'; {hint}' if hint else '')) from e
+                     f'{whose}: {_first_line(e)}' + (f'; {hint}' if hint else '')) from e
+  except Exception as e:  # pylint: disable=broad-except  (orbax raises bare Exceptions)
+    raise CorruptCheckpoint(f'checkpoint at step {step} in {workdir} cannot be read: '
+                            f'{_first_line(e)}') from e
+  if expected_digest is not None and digest(restored) != expected_digest:
+    raise CorruptCheckpoint(f'checkpoint at step {step} in {workdir} is corrupt: its '
+                            f'contents differ from the digest written with it')
+  return restored
+
+
+def digest(tree) -> str:
+  """sha256 of a pytree's arrays (dtype, shape and bytes of each leaf, in tree order).
+  Integer leaves are hashed as int64, so that a step counter restored as another integer
+  type (or from a Python int) has the same digest."""
+  h = hashlib.sha256()
+  for leaf in jax.tree_util.tree_leaves(to_host(tree)):
+    a = np.asarray(leaf)
+    a = np.ascontiguousarray(a.astype(np.int64) if a.dtype.kind in 'iub' else a)
+    h.update(f'{a.dtype}{a.shape}'.encode())
+    h.update(a.tobytes())
+  return h.hexdigest()
+
+
+def all_finite(tree) -> bool:
+  return all(bool(np.all(np.isfinite(np.asarray(x)))) for x in jax.tree_util.tree_leaves(tree)
+             if np.issubdtype(np.asarray(x).dtype, np.inexact))
+
+
+DIGESTS_FILE = 'checkpoint_digests.json'
+
+
+class Digests:
+  """The digests of a run's checkpoints, WORKDIR/checkpoint_digests.json {step: sha256}
+  (written by process 0; checkpoints of runs from before it have none and are not
+  checked)."""
+
+  def __init__(self, workdir: pathlib.Path, primary: bool = True):
+    self.path, self.primary = workdir / DIGESTS_FILE, primary
+    try:
+      self.table = json.loads(self.path.read_text()) if self.path.is_file() else {}
+    except ValueError:
+      self.table = {}
+
+  def get(self, step: int) -> str | None:
+    return self.table.get(str(step))
+
+  def record(self, step: int, value: str, keep) -> None:
+    self.table = {k: v for k, v in self.table.items() if int(k) in set(keep)}
+    self.table[str(step)] = value
+    if self.primary:
+      tmp = self.path.with_suffix('.tmp')
+      tmp.write_text(json.dumps(self.table, sort_keys=True))
+      tmp.replace(self.path)
+
+
+def _save(manager: ocp.CheckpointManager, digests: Digests, step: int, state,
+          force: bool = False) -> None:
+  """Checkpoints `state` at `step` with its digest; never a non-finite state."""
+  host = to_host(state)
+  if not all_finite(host.params):
+    raise NonFiniteLoss(f'parameters are not finite after step {step}: not checkpointed')
+  manager.save(step, args=ocp.args.StandardSave(state), force=force)
+  digests.record(step, digest(host), list(manager.all_steps()) + [step])
+
+
+def _resume(manager, state, workdir: pathlib.Path, digests: Digests, primary: bool):
+  """(state restored from the newest good checkpoint, manager): corrupt ones, newest
+  first, are moved to WORKDIR/corrupt_checkpoints/ (kept, out of orbax's way)."""
+  hint = f'resume with the config of {workdir / "config.json"} or train in another workdir'
+  for step in sorted(manager.all_steps(), reverse=True):
+    try:
+      return restore(manager, step, state, workdir, 'this config', hint,
+                     digests.get(step)), manager
+    except CorruptCheckpoint as e:
+      aside = workdir / 'corrupt_checkpoints'
+      if primary:
+        aside.mkdir(exist_ok=True)
+        (workdir / 'checkpoints' / str(step)).rename(aside / f'{step}')
+        print(f'{e}; moved to {aside / str(step)}, resuming from an earlier one')
+      if jax.process_count() > 1:
+        multihost_utils.sync_global_devices('corrupt checkpoint moved')
+      manager.reload()
+  raise CorruptCheckpoint(f'no readable checkpoint left in {workdir / "checkpoints"} (the '
+                          f'corrupt ones are in {workdir / "corrupt_checkpoints"}): train in '
+                          f'another workdir')
 
 
 BEST_DIR, BEST_FILE = 'best', 'best.json'
@@ -430,7 +549,8 @@ class BestParams:
     self.manager.wait_until_finished()
     if self.primary:
       tmp = self.path.with_suffix('.tmp')
-      tmp.write_text(json.dumps(dict(step=step, metric=self.metric, value=value)))
+      tmp.write_text(json.dumps(dict(step=step, metric=self.metric, value=value,
+                                     digest=digest(params))))
       tmp.replace(self.path)
     self.step, self.value = step, value
     return True

@@ -1,0 +1,151 @@
+"""Runs that cannot be corrupted: workdir locks, finite and verified checkpoints, and the
+cleanup of a dataset the disk could not hold."""
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import orbax.checkpoint as ocp
+import pytest
+
+from conftest import ROOT
+from poke_jax import locks
+from poke_jax.configs import default
+from poke_jax.data import dataset
+from poke_jax.evaluation import checkpoints
+from poke_jax.training import trainer
+
+HOLD = """
+import sys, time
+from poke_jax import locks
+with locks.hold(sys.argv[1], 'train'):
+  print('held', flush=True)
+  time.sleep(120)
+"""
+
+
+def _config(data_dir, **train):
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.data.backend = 'mujoco'
+    config.train.data_dir = str(data_dir)
+    for k, v in train.items():
+      config.train[k] = v
+  return config
+
+
+def _holder(workdir):
+  """A process holding `workdir`'s lock (started and holding when this returns)."""
+  proc = subprocess.Popen([sys.executable, '-c', HOLD, str(workdir)], stdout=subprocess.PIPE,
+                          text=True, cwd=ROOT)
+  assert proc.stdout.readline().strip() == 'held'
+  return proc
+
+
+def test_a_held_workdir_is_refused_and_a_dead_holder_frees_it(tiny_dataset, tmp_path):
+  _, data_dir, _ = tiny_dataset
+  proc = _holder(tmp_path)
+  try:
+    with pytest.raises(locks.WorkdirBusy, match=f'in use by train \\(pid {proc.pid} on '):
+      trainer.train_and_evaluate(_config(data_dir), tmp_path)
+    with pytest.raises(locks.WorkdirBusy):
+      dataset.generate(_config(data_dir), tmp_path)
+    assert not (tmp_path / 'checkpoints').exists() and not (tmp_path / 'metrics.jsonl').exists()
+  finally:
+    proc.kill()
+    proc.wait()
+  # The killed holder's lock file is left behind, naming it, but holds nothing.
+  assert locks.holder(tmp_path)['pid'] == proc.pid
+  with locks.hold(tmp_path, 'test'):
+    with locks.hold(tmp_path, 'nested'):   # Re-entrant within a process.
+      assert locks.holder(tmp_path)['what'] == 'test'
+  assert locks.holder(tmp_path) == {}
+
+
+def test_train_entry_point_on_a_held_workdir_is_one_line(tmp_path):
+  proc = _holder(tmp_path)
+  try:
+    result = subprocess.run([sys.executable, '-m', 'poke_jax.experiments.train',
+                             f'--config={ROOT}/poke_jax/configs/default.py:tiny',
+                             f'--workdir={tmp_path}'], capture_output=True, text=True,
+                            cwd=ROOT, timeout=300)
+  finally:
+    proc.kill()
+    proc.wait()
+  assert result.returncode == 1
+  [line] = result.stderr.strip().splitlines()
+  assert line.startswith(f'error: {tmp_path} is in use by train (pid {proc.pid}')
+
+
+def test_non_finite_parameters_are_never_checkpointed(tiny_dataset, tmp_path):
+  _, data_dir, _ = tiny_dataset
+  config = _config(data_dir, learning_rate=float('nan'), warmup_steps=0, schedule='constant')
+  with pytest.raises(trainer.NonFiniteLoss, match='after step 1: not checkpointed'):
+    trainer.train_and_evaluate(config, tmp_path)
+  assert not list((tmp_path / 'checkpoints').iterdir())   # Nor any orbax temporary.
+
+
+def test_evaluate_refuses_non_finite_parameters(tmp_path):
+  config = default.get_config('tiny')
+  state = trainer.create_train_state(config, jax.random.PRNGKey(0))
+  state = state.replace(params=jax.tree_util.tree_map(lambda x: x * np.nan, state.params))
+  with ocp.CheckpointManager((tmp_path / 'checkpoints').absolute()) as manager:
+    manager.save(1, args=ocp.args.StandardSave(state))
+  (tmp_path / 'config.json').write_text(config.to_json())
+  with pytest.raises(ValueError, match=f'step 1 in {tmp_path} are not finite'):
+    checkpoints.load_params(config, tmp_path)
+
+
+def _biggest_file(directory: pathlib.Path) -> pathlib.Path:
+  return max((p for p in directory.rglob('*') if p.is_file()), key=lambda p: p.stat().st_size)
+
+
+def test_corrupt_checkpoints_are_detected_and_training_falls_back(tiny_dataset, tmp_path,
+                                                                  capsys):
+  _, data_dir, _ = tiny_dataset
+  config = _config(data_dir, best_metric='')
+  trainer.train_and_evaluate(config, tmp_path)
+  digests = json.loads((tmp_path / trainer.DIGESTS_FILE).read_text())
+  assert sorted(map(int, digests)) == [2, 4, 6]
+  # Random bytes inside the latest checkpoint's largest chunk: the data still decodes.
+  chunk = _biggest_file(tmp_path / 'checkpoints' / '6')
+  data = bytearray(chunk.read_bytes())
+  middle = len(data) // 2
+  data[middle:middle + 4096] = np.random.default_rng(0).bytes(len(data[middle:middle + 4096]))
+  chunk.write_bytes(bytes(data))
+  with pytest.raises(trainer.CorruptCheckpoint, match=f'step 6 in {tmp_path} is corrupt'):
+    checkpoints.load_params(config, tmp_path, which='latest')
+  # A truncated chunk in the one before it.
+  chunk = _biggest_file(tmp_path / 'checkpoints' / '4')
+  chunk.write_bytes(chunk.read_bytes()[:100])
+  with pytest.raises(trainer.CorruptCheckpoint, match=f'step 4 in {tmp_path}'):
+    checkpoints.load_params(config, tmp_path, step=4, which='latest')
+  capsys.readouterr()
+  summary = trainer.train_and_evaluate(config, tmp_path)
+  out = capsys.readouterr().out
+  assert 'step 6' in out and 'step 4' in out and 'resumed from step 2' in out
+  assert summary['step'] == 6
+  assert sorted(p.name for p in (tmp_path / 'corrupt_checkpoints').iterdir()) == ['4', '6']
+  # Training is deterministic: the retrained step 6 is the one that was corrupted.
+  assert json.loads((tmp_path / trainer.DIGESTS_FILE).read_text())['6'] == digests['6']
+  params, step = checkpoints.load_params(config, tmp_path, which='latest')
+  assert step == 6 and trainer.all_finite(params)
+
+
+def test_a_full_disk_leaves_no_partial_dataset(tmp_path, monkeypatch):
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.data.backend = 'mujoco'
+
+  def fill_disk(self, *args, **kwargs):
+    (tmp_path / dataset.NAME / 'incomplete.X_1.2.0').mkdir(parents=True)
+    raise RuntimeError('array_record writer: No space left on device')
+
+  monkeypatch.setattr(dataset.PokeDataset, 'download_and_prepare', fill_disk)
+  with pytest.raises(OSError, match=f'no space left on the device of {tmp_path}'):
+    dataset.generate(config, tmp_path)
+  assert not list((tmp_path / dataset.NAME).iterdir())
