@@ -149,3 +149,21 @@ def test_a_full_disk_leaves_no_partial_dataset(tmp_path, monkeypatch):
   with pytest.raises(OSError, match=f'no space left on the device of {tmp_path}'):
     dataset.generate(config, tmp_path)
   assert not list((tmp_path / dataset.NAME).iterdir())
+
+
+def test_resuming_with_another_config_is_refused_unless_asked(tiny_dataset, tmp_path):
+  _, data_dir, _ = tiny_dataset
+  trainer.train_and_evaluate(_config(data_dir, num_steps=4), tmp_path)
+  written = (tmp_path / 'config.json').read_text()
+  other = _config(data_dir, num_steps=6, learning_rate=5e-4)
+  with pytest.raises(ValueError, match=r"another config \(train.learning_rate 0.001 -> 0.0005, "
+                                       r"train.num_steps 4 -> 6\)"):
+    trainer.train_and_evaluate(other, tmp_path)
+  assert (tmp_path / 'config.json').read_text() == written
+  with other.unlocked():
+    other.train.resume_with_changes = True
+  assert trainer.train_and_evaluate(other, tmp_path)['step'] == 6
+  [record] = [json.loads(l) for l in (tmp_path / trainer.CHANGES_FILE).read_text().splitlines()]
+  assert record == dict(step=4, changes={'train.learning_rate': [0.001, 0.0005],
+                                         'train.num_steps': [4, 6]})
+  assert json.loads((tmp_path / 'config.json').read_text())['train']['num_steps'] == 6

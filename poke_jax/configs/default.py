@@ -125,6 +125,9 @@ def train_config() -> ml_collections.ConfigDict:
       # trained past the point where its validation loss stops falling keeps the model of
       # that point. '' keeps none.
       best_metric='loss',
+      # Resuming a run with a config that differs from its config.json (outside `eval`)
+      # is an error unless this is set; then the change goes to config_changes.jsonl.
+      resume_with_changes=False,
       data_on_device='auto',        # 'device', 'host' or 'auto' (device if it fits max_device_bytes).
       max_device_bytes=4 * 2**30,
   ))

@@ -285,9 +285,11 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
       options=ocp.CheckpointManagerOptions(max_to_keep=t.keep_checkpoints,
                                            save_interval_steps=t.checkpoint_every))
   digests = Digests(workdir, primary)
+  changes = {}
   if manager.latest_step() is not None:
     try:
       state, manager = _resume(manager, state, workdir, digests, primary)
+      changes = _config_changes(config, workdir)
     except ValueError:
       manager.close()
       raise
@@ -297,6 +299,10 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   # Written once the run's checkpoints are known to fit it, so that a command that fails
   # leaves a finished run's config.json as it was.
   if primary:
+    if changes:
+      with (workdir / CHANGES_FILE).open('a') as f:
+        f.write(json.dumps(dict(step=start, changes=changes)) + '\n')
+      print(f'resuming with a changed config, recorded in {workdir / CHANGES_FILE}')
     (workdir / 'config.json').write_text(config.to_json_best_effort(indent=2, sort_keys=True))
 
   on_device = t.data_on_device == 'device' or (
@@ -399,6 +405,40 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   manager.close()
   best.close()
   return summary
+
+
+CHANGES_FILE = 'config_changes.jsonl'
+# Sections that do not change what training computes (evaluation, pictures).
+_UNTRAINED = ('eval', 'demo')
+
+
+def _flatten(tree: dict, prefix: str = '') -> dict:
+  out = {}
+  for k, v in tree.items():
+    if isinstance(v, dict):
+      out.update(_flatten(v, f'{prefix}{k}.'))
+    else:
+      out[f'{prefix}{k}'] = list(v) if isinstance(v, tuple) else v
+  return out
+
+
+def _config_changes(config, workdir: pathlib.Path) -> dict:
+  """{field: [stored, new]} where `config` differs from the run's config.json in what
+  training computes; a ValueError listing them unless `train.resume_with_changes`."""
+  path = workdir / 'config.json'
+  if not path.is_file():
+    return {}
+  old = _flatten(json.loads(path.read_text()))
+  new = _flatten(json.loads(config.to_json_best_effort()))
+  skip = lambda k: k.split('.')[0] in _UNTRAINED or k == 'train.resume_with_changes'
+  changes = {k: [old.get(k), new.get(k)] for k in sorted(set(old) | set(new))
+             if not skip(k) and old.get(k) != new.get(k)}
+  if changes and not config.train.get('resume_with_changes', False):
+    listed = ', '.join(f'{k} {a!r} -> {b!r}' for k, (a, b) in changes.items())
+    raise ValueError(f'{workdir} was trained with another config ({listed}): resume with the '
+                     f'config of its config.json, train in another workdir, or pass '
+                     f'--config.train.resume_with_changes=True to go on and record the change')
+  return changes
 
 
 def _first_line(e: BaseException) -> str:
