@@ -50,8 +50,19 @@ def tiny_dataset(tmp_path_factory):
   return config, data_dir, summary
 
 
+# The two groups of test files that pytest-xdist's two workers run (`--dist loadgroup`,
+# pyproject.toml), about equal in time: closed-loop evaluation and the entry points, and
+# the world, data and training.
+CLOSED_LOOP = ('test_planning.py', 'test_entry_points.py', 'test_notebook.py', 'test_cli.py',
+               'test_render.py')
+
+
 def pytest_collection_modifyitems(items):
   """The entry points' runs (show_world, the notebook, train and evaluate) go last: they
-  reuse what the other tests compiled through the persistent cache."""
+  reuse what the other tests compiled through the persistent cache. Each file joins its
+  worker's group."""
   last = ('test_cli.py', 'test_notebook.py', 'test_entry_points.py')
   items.sort(key=lambda item: item.fspath.basename in last)
+  for item in items:
+    group = 'closed_loop' if item.fspath.basename in CLOSED_LOOP else 'world_data_training'
+    item.add_marker(pytest.mark.xdist_group(group))
