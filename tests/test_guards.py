@@ -111,13 +111,15 @@ def test_corrupt_checkpoints_are_detected_and_training_falls_back(tiny_dataset, 
   trainer.train_and_evaluate(config, tmp_path)
   digests = json.loads((tmp_path / trainer.DIGESTS_FILE).read_text())
   assert sorted(map(int, digests)) == [2, 4, 6]
-  # Random bytes inside the latest checkpoint's largest chunk: the data still decodes.
+  # Random bytes inside the latest checkpoint's largest chunk: caught by the digest where
+  # the chunk still decodes, by the reader where it is a compressed one.
   chunk = _biggest_file(tmp_path / 'checkpoints' / '6')
   data = bytearray(chunk.read_bytes())
   middle = len(data) // 2
   data[middle:middle + 4096] = np.random.default_rng(0).bytes(len(data[middle:middle + 4096]))
   chunk.write_bytes(bytes(data))
-  with pytest.raises(trainer.CorruptCheckpoint, match=f'step 6 in {tmp_path} is corrupt'):
+  with pytest.raises(trainer.CorruptCheckpoint,
+                     match=f'step 6 in {tmp_path} (is corrupt|cannot be read)'):
     checkpoints.load_params(config, tmp_path, which='latest')
   # A truncated chunk in the one before it.
   chunk = _biggest_file(tmp_path / 'checkpoints' / '4')
@@ -167,3 +169,20 @@ def test_resuming_with_another_config_is_refused_unless_asked(tiny_dataset, tmp_
   assert record == dict(step=4, changes={'train.learning_rate': [0.001, 0.0005],
                                          'train.num_steps': [4, 6]})
   assert json.loads((tmp_path / 'config.json').read_text())['train']['num_steps'] == 6
+
+
+def test_train_entry_point_resume_that_does_not_fit_is_one_line(tiny_dataset, tmp_path):
+  _, data_dir, _ = tiny_dataset
+  trainer.train_and_evaluate(_config(data_dir), tmp_path)
+  written = (tmp_path / 'config.json').read_text()
+  result = subprocess.run([sys.executable, '-m', 'poke_jax.experiments.train',
+                           f'--config={ROOT}/poke_jax/configs/default.py:tiny',
+                           f'--workdir={tmp_path}', f'--config.train.data_dir={data_dir}',
+                           '--config.data.backend=mujoco', '--config.model.inverse_hidden=32'],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+  assert result.returncode == 1
+  lines = [l for l in result.stderr.splitlines() if l.strip() and not l[:1] in 'WI' or
+           l.startswith('error')]
+  assert len(lines) == 1 and lines[0].startswith(f'error: checkpoint at step 6 in {tmp_path} '
+                                                 f'does not fit the model'), result.stderr[-2000:]
+  assert (tmp_path / 'config.json').read_text() == written

@@ -73,5 +73,8 @@ def run(main: Callable[[list[str]], None]) -> None:
     except (UserError, *USER_ERRORS) as e:
       message = e.args[0] if isinstance(e, KeyError) and e.args else e
       print(f'error: {message}', file=sys.stderr)
+      # A failed orbax restore leaves reads pending, whose coroutines are collected at
+      # exit with "Exception ignored" tracebacks: the one line above says what failed.
+      sys.unraisablehook = lambda unraisable: None
       sys.exit(1)
   app.run(guarded, flags_parser=_parse_flags)

@@ -22,6 +22,7 @@ import hashlib
 import json
 import math
 import pathlib
+import re
 import time
 from typing import Any
 
@@ -450,23 +451,55 @@ def restore(manager: ocp.CheckpointManager, step: int, target, workdir: pathlib.
             whose: str, hint: str = '', expected_digest: str | None = None):
   """`target`'s pytree (a TrainState or its parameters) restored from checkpoint `step`.
 
-  A checkpoint that does not fit `target` is a ValueError naming the step and the
-  workdir; one that cannot be read, or whose contents differ from `expected_digest`
-  (`digest` at save time; None: not checked), is a CorruptCheckpoint.
+  A checkpoint whose stored shapes or structure do not fit `target` is a ValueError
+  naming the step and the workdir; one that cannot be read, or whose contents differ from
+  `expected_digest` (`digest` at save time; None: not checked), is a CorruptCheckpoint.
   """
   abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, target)
+  misfit = _misfit(manager, step, abstract)
+  if misfit:
+    raise ValueError(f'checkpoint at step {step} in {workdir} does not fit the model of '
+                     f'{whose}: {misfit}' + (f'; {hint}' if hint else ''))
   try:
     restored = manager.restore(step, args=ocp.args.StandardRestore(abstract))
-  except (ValueError, KeyError, TypeError) as e:
-    raise ValueError(f'checkpoint at step {step} in {workdir} does not fit the model of '
-                     f'{whose}: {_first_line(e)}' + (f'; {hint}' if hint else '')) from e
   except Exception as e:  # pylint: disable=broad-except  (orbax raises bare Exceptions)
+    # The stored shapes fit (`_misfit`): what fails now is reading the data.
     raise CorruptCheckpoint(f'checkpoint at step {step} in {workdir} cannot be read: '
                             f'{_first_line(e)}') from e
   if expected_digest is not None and digest(restored) != expected_digest:
     raise CorruptCheckpoint(f'checkpoint at step {step} in {workdir} is corrupt: its '
                             f'contents differ from the digest written with it')
   return restored
+
+
+def _path(keys) -> str:
+  """A leaf's key path as `[a][0][b]`, alike for attribute, dict and sequence keys."""
+  return re.sub(r'\.(\w+)', r'[\1]', jax.tree_util.keystr(keys)).replace("'", '')
+
+
+def _misfit(manager: ocp.CheckpointManager, step: int, abstract) -> str:
+  """Where checkpoint `step`'s stored shapes (its metadata, read before any array) differ
+  from `abstract`'s, '' if they agree or the metadata cannot be read. Checking first
+  keeps a restore that cannot fit from starting reads it would leave in flight."""
+  try:
+    stored = ocp.StandardCheckpointer().metadata(manager.directory / str(step) / 'default')
+    stored = getattr(stored, 'item_metadata', stored)
+    shapes = {_path(k): tuple(v.shape)
+              for k, v in jax.tree_util.tree_flatten_with_path(stored)[0]
+              if getattr(v, 'shape', None) is not None}
+  except Exception:  # pylint: disable=broad-except  (no metadata: restore decides)
+    return ''
+  if not shapes:
+    return ''
+  wanted = {_path(k): tuple(np.shape(v))
+            for k, v in jax.tree_util.tree_flatten_with_path(abstract)[0]}
+  for name, shape in wanted.items():
+    if name not in shapes:
+      return f'it has no {name}'
+    if shapes[name] != shape:
+      return f'{name} has shape {shapes[name]} there, {shape} in the model'
+  extra = sorted(set(shapes) - set(wanted))
+  return f'it has {extra[0]}, which the model lacks' if extra else ''
 
 
 def digest(tree) -> str:
