@@ -23,6 +23,17 @@ jax.config.update('jax_compilation_cache_dir', os.environ.get('JAX_CACHE_DIR', s
 jax.config.update('jax_persistent_cache_min_compile_time_secs', 1.0)
 
 
+def tiny_train_config(data_dir, **train):
+  """The tiny config training on the dataset at `data_dir`, with `train` fields set."""
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.data.backend = 'mujoco'
+    config.train.data_dir = str(data_dir)
+    for k, v in train.items():
+      config.train[k] = v
+  return config
+
+
 @pytest.fixture(scope='session')
 def tiny_config():
   return default.get_config('tiny')

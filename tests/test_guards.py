@@ -13,6 +13,7 @@ import orbax.checkpoint as ocp
 import pytest
 
 from conftest import ROOT
+from conftest import tiny_train_config
 from poke_jax import locks
 from poke_jax.configs import default
 from poke_jax.data import dataset
@@ -28,14 +29,6 @@ with locks.hold(sys.argv[1], 'train'):
 """
 
 
-def _config(data_dir, **train):
-  config = default.get_config('tiny')
-  with config.unlocked():
-    config.data.backend = 'mujoco'
-    config.train.data_dir = str(data_dir)
-    for k, v in train.items():
-      config.train[k] = v
-  return config
 
 
 def _holder(workdir):
@@ -51,9 +44,9 @@ def test_a_held_workdir_is_refused_and_a_dead_holder_frees_it(tiny_dataset, tmp_
   proc = _holder(tmp_path)
   try:
     with pytest.raises(locks.WorkdirBusy, match=f'in use by train \\(pid {proc.pid} on '):
-      trainer.train_and_evaluate(_config(data_dir), tmp_path)
+      trainer.train_and_evaluate(tiny_train_config(data_dir), tmp_path)
     with pytest.raises(locks.WorkdirBusy):
-      dataset.generate(_config(data_dir), tmp_path)
+      dataset.generate(tiny_train_config(data_dir), tmp_path)
     assert not (tmp_path / 'checkpoints').exists() and not (tmp_path / 'metrics.jsonl').exists()
   finally:
     proc.kill()
@@ -83,7 +76,8 @@ def test_train_entry_point_on_a_held_workdir_is_one_line(tmp_path):
 
 def test_non_finite_parameters_are_never_checkpointed(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
-  config = _config(data_dir, learning_rate=float('nan'), warmup_steps=0, schedule='constant')
+  config = tiny_train_config(data_dir, learning_rate=float('nan'), warmup_steps=0,
+                             schedule='constant')
   with pytest.raises(trainer.NonFiniteLoss, match='after step 1: not checkpointed'):
     trainer.train_and_evaluate(config, tmp_path)
   assert not list((tmp_path / 'checkpoints').iterdir())   # Nor any orbax temporary.
@@ -107,7 +101,7 @@ def _biggest_file(directory: pathlib.Path) -> pathlib.Path:
 def test_corrupt_checkpoints_are_detected_and_training_falls_back(tiny_dataset, tmp_path,
                                                                   capsys):
   _, data_dir, _ = tiny_dataset
-  config = _config(data_dir, best_metric='')
+  config = tiny_train_config(data_dir, best_metric='')
   trainer.train_and_evaluate(config, tmp_path)
   digests = json.loads((tmp_path / trainer.DIGESTS_FILE).read_text())
   assert sorted(map(int, digests)) == [2, 4, 6]
@@ -155,9 +149,9 @@ def test_a_full_disk_leaves_no_partial_dataset(tmp_path, monkeypatch):
 
 def test_resuming_with_another_config_is_refused_unless_asked(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
-  trainer.train_and_evaluate(_config(data_dir, num_steps=4), tmp_path)
+  trainer.train_and_evaluate(tiny_train_config(data_dir, num_steps=4), tmp_path)
   written = (tmp_path / 'config.json').read_text()
-  other = _config(data_dir, num_steps=6, learning_rate=5e-4)
+  other = tiny_train_config(data_dir, num_steps=6, learning_rate=5e-4)
   with pytest.raises(ValueError, match=r"another config \(train.learning_rate 0.001 -> 0.0005, "
                                        r"train.num_steps 4 -> 6\)"):
     trainer.train_and_evaluate(other, tmp_path)
@@ -173,7 +167,7 @@ def test_resuming_with_another_config_is_refused_unless_asked(tiny_dataset, tmp_
 
 def test_train_entry_point_resume_that_does_not_fit_is_one_line(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
-  trainer.train_and_evaluate(_config(data_dir), tmp_path)
+  trainer.train_and_evaluate(tiny_train_config(data_dir), tmp_path)
   written = (tmp_path / 'config.json').read_text()
   result = subprocess.run([sys.executable, '-m', 'poke_jax.experiments.train',
                            f'--config={ROOT}/poke_jax/configs/default.py:tiny',

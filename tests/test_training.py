@@ -12,19 +12,12 @@ import orbax.checkpoint as ocp
 import pytest
 
 from conftest import ROOT
+from conftest import tiny_train_config
 from poke_jax.configs import default
 from poke_jax.evaluation import checkpoints
 from poke_jax.training import trainer
 
 
-def _config(data_dir, **train):
-  config = default.get_config('tiny')
-  with config.unlocked():
-    config.data.backend = 'mujoco'
-    config.train.data_dir = str(data_dir)
-    for k, v in train.items():
-      config.train[k] = v
-  return config
 
 
 def _params(workdir):
@@ -38,7 +31,7 @@ def test_short_run_logs_checkpoints_and_evaluates(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
   # Validation every 2 steps on the whole split, as the final one reads it: every
   # candidate for the kept best parameters is in metrics.jsonl.
-  config = _config(data_dir, eval_every=2, eval_batches=0)
+  config = tiny_train_config(data_dir, eval_every=2, eval_batches=0)
   summary = trainer.train_and_evaluate(config, tmp_path)
   assert summary['step'] == config.train.num_steps
   rows = [json.loads(l) for l in (tmp_path / 'metrics.jsonl').read_text().splitlines()]
@@ -75,7 +68,7 @@ def test_short_run_logs_checkpoints_and_evaluates(tiny_dataset, tmp_path):
 @pytest.mark.parametrize('mode', ['device', 'host'])
 def test_killed_run_resumes_to_the_same_parameters(tiny_dataset, tmp_path, mode):
   _, data_dir, _ = tiny_dataset
-  config = _config(data_dir, data_on_device=mode)
+  config = tiny_train_config(data_dir, data_on_device=mode)
   trainer.train_and_evaluate(config, tmp_path / 'whole')
   trainer.train_and_evaluate(config, tmp_path / 'killed', stop_after=3)
   summary = trainer.train_and_evaluate(config, tmp_path / 'killed')
@@ -89,7 +82,7 @@ def test_killed_run_resumes_to_the_same_parameters(tiny_dataset, tmp_path, mode)
 
 def test_non_finite_loss_names_the_step(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
-  config = _config(data_dir, learning_rate=1e38, grad_clip=1e38, warmup_steps=0,
+  config = tiny_train_config(data_dir, learning_rate=1e38, grad_clip=1e38, warmup_steps=0,
                    schedule='constant')
   with pytest.raises(trainer.NonFiniteLoss, match=r'not finite at step \d+'):
     trainer.train_and_evaluate(config, tmp_path)
@@ -97,10 +90,10 @@ def test_non_finite_loss_names_the_step(tiny_dataset, tmp_path):
 
 def test_resuming_with_a_model_that_does_not_fit_keeps_the_run(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
-  config = _config(data_dir)
+  config = tiny_train_config(data_dir)
   trainer.train_and_evaluate(config, tmp_path)
   written = (tmp_path / 'config.json').read_text()
-  other = _config(data_dir)
+  other = tiny_train_config(data_dir)
   with other.unlocked():
     other.model.inverse_hidden = 32
   with pytest.raises(ValueError, match=f'step 6 in {tmp_path} does not fit the model'):
@@ -113,7 +106,7 @@ def test_resuming_with_a_model_that_does_not_fit_keeps_the_run(tiny_dataset, tmp
 
 def test_dataset_that_does_not_fit_the_model(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
-  config = _config(data_dir)
+  config = tiny_train_config(data_dir)
   with config.unlocked():
     config.render.height = 48
   with pytest.raises(ValueError, match='image_before'):
@@ -151,7 +144,7 @@ def test_four_devices_and_two_processes_give_the_same_loss_as_one(tiny_dataset, 
   each (jax.distributed on CPU, gloo collectives), trains like one device."""
   _, data_dir, _ = tiny_dataset
   # The one-device reference trains here, with the config the entry point builds.
-  trainer.train_and_evaluate(_config(data_dir), tmp_path / 'one')
+  trainer.train_and_evaluate(tiny_train_config(data_dir), tmp_path / 'one')
   rows = [json.loads(l) for l in (tmp_path / 'one' / 'metrics.jsonl').read_text().splitlines()]
   losses = {(1, 1): [r['loss'] for r in rows if 'split' not in r]}
   for devices, processes in ((4, 1), (2, 2)):
