@@ -13,7 +13,6 @@ import pytest
 
 from conftest import ROOT
 from conftest import tiny_train_config
-from poke_jax.configs import default
 from poke_jax.evaluation import checkpoints
 from poke_jax.training import trainer
 
