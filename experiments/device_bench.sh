@@ -87,15 +87,34 @@ for part in "$@"; do
       baselines=${BASELINES-blob,random}
       export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
       start=$SECONDS
-      python3 -m poke_jax.experiments.generate --workdir /tmp/gpu$pairs \
-        --config=poke_jax/configs/default.py:$variant --config.data.backend=mujoco \
-        --config.data.num_pokes=$pairs 2>&1 | filter | tee -a "$out/poker.log" | tail -1
-      echo "generate $pairs pairs (mujoco backend): $((SECONDS - start)) s" | tee -a "$out/poker_times.txt"
+      (while sleep 30; do echo "$(date +%T) $(uptime | sed 's/.*load/load/')" \
+        "$(nvidia-smi --query-gpu=utilization.gpu,memory.used --format=csv,noheader)" \
+        "$(du -sm /tmp/gpu$pairs 2>/dev/null | cut -f1) MB data"; done >> "$out/monitor.txt") &
+      monitor=$!
+      # A generate that has not finished in $GENERATE_LIMIT s (default 420) prints every
+      # thread's stack (faulthandler on SIGABRT) into $out/generate.log and ends the part.
+      PYTHONFAULTHANDLER=1 timeout -s ABRT ${GENERATE_LIMIT:-420} python3 -u -m poke_jax.experiments.generate \
+        --workdir /tmp/gpu$pairs --config=poke_jax/configs/default.py:$variant \
+        --config.data.backend=mujoco --config.data.num_pokes=$pairs > "$out/generate.log" 2>&1
+      status=$?
+      tr '\r' '\n' < "$out/generate.log" | filter | tail -3
+      echo "generate $pairs pairs (mujoco backend): $((SECONDS - start)) s, exit $status" | tee -a "$out/poker_times.txt"
+      [ $status = 0 ] || { kill $monitor; continue; }
+      # The runs of one seed train in one process; the seeds train at once on the one GPU
+      # (the gpu variant's model leaves it mostly idle), each with a share of its memory.
       start=$SECONDS
-      python3 experiments/sweep.py --variant $variant --data_dir /tmp/gpu$pairs/data \
-        --out $runs --seeds "${SEEDS:-0}" ${POKER:-joint} 2>&1 | filter \
-        | tee -a "$out/poker.log" | grep '^{' | tee -a "$out/poker.jsonl"
-      echo "train ${POKER:-joint} seeds ${SEEDS:-0}: $((SECONDS - start)) s" | tee -a "$out/poker_times.txt"
+      seeds=$(echo ${SEEDS:-0} | tr , " "); nseeds=$(echo $seeds | wc -w)
+      for s in $seeds; do
+        XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.8 / $nseeds, 3))") \
+          python3 experiments/sweep.py --variant $variant --data_dir /tmp/gpu$pairs/data \
+          --out $runs --seeds $s ${POKER:-joint} > /tmp/poker_train_s$s.log 2>&1 &
+      done
+      wait $(jobs -p | grep -v "^$monitor$")
+      for s in $seeds; do
+        filter < /tmp/poker_train_s$s.log >> "$out/poker.log"
+        grep '^{' /tmp/poker_train_s$s.log | tee -a "$out/poker.jsonl"
+      done
+      echo "train ${POKER:-joint} seeds ${SEEDS:-0} (seeds at once): $((SECONDS - start)) s" | tee -a "$out/poker_times.txt"
       (cd /tmp && tar czf "$out/poker_runs.tar.gz" $(ls -d poker$pairs/*/metrics.jsonl \
         poker$pairs/*/best.json poker$pairs/*/config.json 2>/dev/null))
       if [ -n "${EVALUATE-near,far,single}" ]; then
@@ -110,7 +129,8 @@ for part in "$@"; do
         python3 experiments/compare_planners.py $runs/eval/metrics.json | tee "$out/poker_paired.txt"
         echo "evaluate $dirs on ${EVALUATE-near,far,single}: $((SECONDS - start)) s" \
           | tee -a "$out/poker_times.txt"
-      fi;;
+      fi
+      kill $monitor;;
     framing) # Camera framing and image size at the main job's scale (15K pokes, 1,000
       # steps of the default config): a dataset and a training run per "camera size conv1
       # kernel stride" of $FRAMINGS; validation per head in $OUT/framing.jsonl.
