@@ -81,7 +81,7 @@ for part in "$@"; do
       # suite, beside the $BASELINES (default blob,random). The whole log in
       # $OUT/poker.log as it runs, training JSON lines in $OUT/poker.jsonl, each stage's wall
       # seconds in $OUT/poker_times.txt, the runs' metrics.jsonl and best.json in
-      # $OUT/poker_runs.tar.gz, the evaluation in $OUT/poker_eval.json and its paired
+      # $OUT/poker_runs.tar.gz, the evaluation in $OUT/poker_eval_GROUP.json and its paired
       # comparisons with blob in $OUT/poker_paired.txt.
       out=${OUT:-/tmp}; pairs=${PAIRS:-100000}; variant=${VARIANT:-gpu}; runs=/tmp/poker$pairs
       baselines=${BASELINES-blob,random}
@@ -95,11 +95,11 @@ for part in "$@"; do
       # thread's stack (faulthandler on SIGABRT) into $out/generate.log and ends the part.
       PYTHONFAULTHANDLER=1 timeout -s ABRT ${GENERATE_LIMIT:-420} python3 -u -m poke_jax.experiments.generate \
         --workdir /tmp/gpu$pairs --config=poke_jax/configs/default.py:$variant \
-        --config.data.backend=mujoco --config.data.num_pokes=$pairs > "$out/generate.log" 2>&1
+        --config.data.backend=mujoco --config.data.num_pokes=$pairs > /tmp/generate.log 2>&1
       status=$?
-      tr '\r' '\n' < "$out/generate.log" | filter | tail -3
+      tr '\r' '\n' < /tmp/generate.log | filter | tail -3
       echo "generate $pairs pairs (mujoco backend): $((SECONDS - start)) s, exit $status" | tee -a "$out/poker_times.txt"
-      [ $status = 0 ] || { kill $monitor; continue; }
+      [ $status = 0 ] || { cp /tmp/generate.log "$out/"; kill $monitor; continue; }
       # The runs of one seed train in one process; the seeds train at once on the one GPU
       # (the gpu variant's model leaves it mostly idle), each with a share of its memory.
       start=$SECONDS
@@ -117,19 +117,21 @@ for part in "$@"; do
       echo "train ${POKER:-joint} seeds ${SEEDS:-0} (seeds at once): $((SECONDS - start)) s" | tee -a "$out/poker_times.txt"
       (cd /tmp && tar czf "$out/poker_runs.tar.gz" $(ls -d poker$pairs/*/metrics.jsonl \
         poker$pairs/*/best.json poker$pairs/*/config.json 2>/dev/null))
-      if [ -n "${EVALUATE-near,far,single}" ]; then
-        start=$SECONDS
-        dirs=$(for spec in ${POKER:-joint}; do for s in $(echo ${SEEDS:-0} | tr , " "); do
-          echo -n "$runs/${spec%%:*}_s$s,"; done; done | tr ',' '\n' | grep . | paste -sd,)
-        python3 -m poke_jax.experiments.evaluate --workdirs "$dirs" --out $runs/eval \
+      # $EVALUATE: groups of suites separated by '/', each evaluated in its own process
+      # (compiled programs shared through the persistent cache), so that a call cut short
+      # keeps the groups that finished: poker_eval_GROUP.json, GROUP its suites joined by _.
+      dirs=$(for spec in ${POKER:-joint}; do for s in $(echo ${SEEDS:-0} | tr , " "); do
+        echo -n "$runs/${spec%%:*}_s$s,"; done; done | tr ',' '\n' | grep . | paste -sd,)
+      for group in $(echo "${EVALUATE-near,far,single}" | tr / " "); do
+        start=$SECONDS; tag=$(echo $group | tr , _)
+        python3 -m poke_jax.experiments.evaluate --workdirs "$dirs" --out $runs/eval_$tag \
           --config=poke_jax/configs/default.py:$variant \
-          --config.eval.suites="${EVALUATE-near,far,single}" --config.eval.num_episodes=${EPISODES:-64} \
+          --config.eval.suites="$group" --config.eval.num_episodes=${EPISODES:-64} \
           --config.eval.planners="greedy${baselines:+,$baselines}" 2>&1 | filter | tee -a "$out/poker.log"
-        cp $runs/eval/metrics.json "$out/poker_eval.json"
-        python3 experiments/compare_planners.py $runs/eval/metrics.json | tee "$out/poker_paired.txt"
-        echo "evaluate $dirs on ${EVALUATE-near,far,single}: $((SECONDS - start)) s" \
-          | tee -a "$out/poker_times.txt"
-      fi
+        cp $runs/eval_$tag/metrics.json "$out/poker_eval_$tag.json"
+        python3 experiments/compare_planners.py $runs/eval_$tag/metrics.json | tee -a "$out/poker_paired.txt"
+        echo "evaluate $dirs on $group: $((SECONDS - start)) s" | tee -a "$out/poker_times.txt"
+      done
       kill $monitor;;
     framing) # Camera framing and image size at the main job's scale (15K pokes, 1,000
       # steps of the default config): a dataset and a training run per "camera size conv1
