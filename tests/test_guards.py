@@ -14,6 +14,7 @@ import pytest
 
 from conftest import ROOT
 from conftest import tiny_train_config
+from poke_jax import checkpointing
 from poke_jax import locks
 from poke_jax.configs import default
 from poke_jax.data import dataset
@@ -103,7 +104,7 @@ def test_corrupt_checkpoints_are_detected_and_training_falls_back(tiny_dataset, 
   _, data_dir, _ = tiny_dataset
   config = tiny_train_config(data_dir, best_metric='')
   trainer.train_and_evaluate(config, tmp_path)
-  digests = json.loads((tmp_path / trainer.DIGESTS_FILE).read_text())
+  digests = json.loads((tmp_path / checkpointing.DIGESTS_FILE).read_text())
   assert sorted(map(int, digests)) == [2, 4, 6]
   # Random bytes inside the latest checkpoint's largest chunk: caught by the digest where
   # the chunk still decodes, by the reader where it is a compressed one.
@@ -112,13 +113,13 @@ def test_corrupt_checkpoints_are_detected_and_training_falls_back(tiny_dataset, 
   middle = len(data) // 2
   data[middle:middle + 4096] = np.random.default_rng(0).bytes(len(data[middle:middle + 4096]))
   chunk.write_bytes(bytes(data))
-  with pytest.raises(trainer.CorruptCheckpoint,
+  with pytest.raises(checkpointing.CorruptCheckpoint,
                      match=f'step 6 in {tmp_path} (is corrupt|cannot be read)'):
     checkpoints.load_params(config, tmp_path, which='latest')
   # A truncated chunk in the one before it.
   chunk = _biggest_file(tmp_path / 'checkpoints' / '4')
   chunk.write_bytes(chunk.read_bytes()[:100])
-  with pytest.raises(trainer.CorruptCheckpoint, match=f'step 4 in {tmp_path}'):
+  with pytest.raises(checkpointing.CorruptCheckpoint, match=f'step 4 in {tmp_path}'):
     checkpoints.load_params(config, tmp_path, step=4, which='latest')
   capsys.readouterr()
   summary = trainer.train_and_evaluate(config, tmp_path)
@@ -127,9 +128,9 @@ def test_corrupt_checkpoints_are_detected_and_training_falls_back(tiny_dataset, 
   assert summary['step'] == 6
   assert sorted(p.name for p in (tmp_path / 'corrupt_checkpoints').iterdir()) == ['4', '6']
   # Training is deterministic: the retrained step 6 is the one that was corrupted.
-  assert json.loads((tmp_path / trainer.DIGESTS_FILE).read_text())['6'] == digests['6']
+  assert json.loads((tmp_path / checkpointing.DIGESTS_FILE).read_text())['6'] == digests['6']
   params, step = checkpoints.load_params(config, tmp_path, which='latest')
-  assert step == 6 and trainer.all_finite(params)
+  assert step == 6 and checkpointing.all_finite(params)
 
 
 def test_a_full_disk_leaves_no_partial_dataset(tmp_path, monkeypatch):

@@ -7,6 +7,7 @@ import numpy as np
 from poke_jax.configs import default
 from poke_jax.data import labels
 from poke_jax.models import losses
+from poke_jax.models import networks
 from poke_jax.models import poke_model
 from poke_jax.training import augment
 from poke_jax.training import trainer
@@ -84,7 +85,7 @@ def test_model_options_train_and_decode():
     config.model.keypoints = 2
     config.train.augment = 'mirror'
   state = trainer.create_train_state(config, jax.random.PRNGKey(0))
-  batch = trainer.dummy_batch(config, 4)
+  batch = networks.example_batch(config, 4)
   state, metrics = jax.jit(lambda s, b: trainer.train_step(config, s, b))(state, batch)
   assert np.isfinite(float(metrics['loss']))
   model = poke_model.PokeModel(config)
@@ -114,7 +115,7 @@ def test_forward_loss_is_the_l1_distance_over_features():
   config = default.get_config('tiny')
   state = trainer.create_train_state(config, jax.random.PRNGKey(0))
   rng = np.random.default_rng(0)
-  batch = trainer.dummy_batch(config, 4)
+  batch = networks.example_batch(config, 4)
   batch['image_before'] = jnp.asarray(rng.integers(0, 256, batch['image_before'].shape), jnp.uint8)
   batch['image_after'] = jnp.asarray(rng.integers(0, 256, batch['image_after'].shape), jnp.uint8)
   model = poke_model.PokeModel(config)

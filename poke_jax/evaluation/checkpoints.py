@@ -9,6 +9,9 @@ import jax
 import ml_collections
 import orbax.checkpoint as ocp
 
+from poke_jax import checkpointing
+from poke_jax.models import networks
+
 
 def load_config(workdir: str | pathlib.Path) -> ml_collections.ConfigDict:
   """The resolved config a training run wrote to WORKDIR/config.json."""
@@ -51,7 +54,6 @@ def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
   in WORKDIR/checkpoints. Raises FileNotFoundError if there is none and ValueError if it
   does not fit the model of `config`, each naming the workdir.
   """
-  from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
   workdir = pathlib.Path(workdir)
   if which is None:
     which = config.get('eval', {}).get('checkpoint', 'best')
@@ -71,17 +73,24 @@ def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
       raise FileNotFoundError(f'workdir {workdir} has no checkpoint'
                               + ('' if step is None else f' at step {step}')
                               + (' in best/' if params_only else ''))
-    state = trainer.create_train_state(config, jax.random.PRNGKey(0))
-    expected = (_best_record(workdir).get('digest') if params_only
-                else trainer.Digests(workdir).get(step))
-    restored = trainer.restore(manager, step, state.params if params_only else state, workdir,
-                               'its config.json', expected_digest=expected)
+    if params_only:
+      target = networks.abstract_params(config)
+      expected = _best_record(workdir).get('digest')
+    else:
+      # A training checkpoint holds the optimizer's state too: its restore target (and
+      # the digest over the whole state) needs the trainer's state layout.
+      from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
+      target = jax.eval_shape(lambda key: trainer.create_train_state(config, key),
+                              jax.random.PRNGKey(0))
+      expected = checkpointing.Digests(workdir).get(step)
+    restored = checkpointing.restore(manager, step, target, workdir, 'its config.json',
+                                     expected_digest=expected)
   # Host arrays: restored ones are committed to a device with a sharding, which jitted
   # programs taking them would carry into their HLO, so that a planner program compiled
   # for freshly initialized parameters would not be found in the persistent
   # compilation cache for loaded ones (nor the other way round).
   params = jax.device_get(restored if params_only else restored.params)
-  if not trainer.all_finite(params):
+  if not checkpointing.all_finite(params):
     raise ValueError(f'the parameters of step {step} in {workdir} are not finite: the run '
                      f'diverged; train it again (e.g. with a lower train.learning_rate)')
   return params, int(step)

@@ -18,7 +18,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from poke_jax.planning import episodes
 from poke_jax.planning import planners
 from poke_jax.planning import tasks as tasks_lib
 from poke_jax.sim import world as world_lib
@@ -52,7 +51,7 @@ def _programs(world: world_lib.PokeWorld, poke_length: tuple[float, float]) -> d
   r = world.renderer
 
   def begin(task):
-    start, goal_rgb, goal_pos, goal_quat = episodes.start_and_goal(world, task)
+    start, goal_rgb, goal_pos, goal_quat = tasks_lib.start_and_goal(world, task)
     pos, quat = world.object_pose(start)
     return start, dict(frame=world.render(start), goal_rgb=goal_rgb, goal_pos=goal_pos,
                        goal_quat=goal_quat, pos=pos[task.target], quat=quat[task.target])

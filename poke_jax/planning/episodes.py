@@ -20,20 +20,10 @@ from typing import Sequence
 import jax
 import jax.numpy as jnp
 
+from poke_jax.planning import blob
 from poke_jax.planning import planners as planners_lib
 from poke_jax.planning import tasks as tasks_lib
 from poke_jax.sim import world as world_lib
-
-
-def start_and_goal(world: world_lib.PokeWorld, task: tasks_lib.Task):
-  """Simulated initial state, goal image and the target's settled goal pose (both scenes
-  settle in one vmapped `place`, so that the program holds one copy of it)."""
-  both = jax.vmap(world.place)(jnp.stack([task.mask, task.mask]),
-                               jnp.stack([task.xy, task.goal_xy]),
-                               jnp.stack([task.yaw, task.goal_yaw]))
-  start, goal = (jax.tree_util.tree_map(lambda x, i=i: x[i], both) for i in range(2))
-  pos, quat = world.object_pose(goal)
-  return start, world.render(goal).rgb, pos[task.target], quat[task.target]
 
 
 def episodes_fn(world: world_lib.PokeWorld, planners: Sequence[planners_lib.Planner],
@@ -55,7 +45,8 @@ def episodes_fn(world: world_lib.PokeWorld, planners: Sequence[planners_lib.Plan
     return frame.rgb, action, stop
 
   def run(params, tasks: tasks_lib.Task, keys: jax.Array, which: jax.Array):
-    states, goal_rgb, goal_pos, goal_quat = jax.vmap(lambda t: start_and_goal(world, t))(tasks)
+    states, goal_rgb, goal_pos, goal_quat = jax.vmap(
+        lambda t: tasks_lib.start_and_goal(world, t))(tasks)
     pos0, quat0 = jax.vmap(target_pose)(states, tasks.target)
     step_keys = jnp.swapaxes(jax.vmap(lambda k: jax.random.split(k, max_pokes))(keys), 0, 1)
 
@@ -107,7 +98,6 @@ def release(world: world_lib.PokeWorld) -> None:
   loads them from JAX's persistent compilation cache, where one is set)."""
   for key in [k for k in _COMPILED if k[0] == id(world)]:
     del _COMPILED[key]
-  from poke_jax.planning import blob  # pylint: disable=g-import-not-at-top
   blob.release(world)
 
 
@@ -123,7 +113,6 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
         seed: int = 0) -> dict:
   """Runs planner `name` on every task of a batch; returns the trajectories as numpy."""
   if name == 'blob':
-    from poke_jax.planning import blob  # pylint: disable=g-import-not-at-top
     return blob.run(world, config, tasks)
   keys = jax.random.split(jax.random.key(seed), tasks.target.shape[0])
   fn = batched_episodes(world, config)

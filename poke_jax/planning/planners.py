@@ -28,6 +28,7 @@ from flax import struct
 
 from poke_jax.data import labels
 from poke_jax.models import losses
+from poke_jax.models import networks
 from poke_jax.models import poke_model
 from poke_jax.planning import tasks as tasks_lib
 from poke_jax.sim import actions
@@ -204,6 +205,5 @@ def uses_model(name: str) -> bool:
 
 def dummy_params(config) -> dict:
   """Parameters of an untrained model (for planners that ignore them, and for tests)."""
-  from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
-  return trainer.create_train_state(config, jax.random.PRNGKey(0)).params
+  return networks.init_params(config, jax.random.PRNGKey(0))
 

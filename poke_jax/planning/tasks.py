@@ -261,3 +261,14 @@ def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
   return jax.tree_util.tree_map(
       lambda x: jnp.asarray(x, jnp.float32) if x.dtype == np.float64 else jnp.asarray(x),
       stacked)
+
+
+def start_and_goal(world: world_lib.PokeWorld, task: Task):
+  """Simulated initial state, goal image and the target's settled goal pose (both scenes
+  settle in one vmapped `place`, so that the program holds one copy of it)."""
+  both = jax.vmap(world.place)(jnp.stack([task.mask, task.mask]),
+                               jnp.stack([task.xy, task.goal_xy]),
+                               jnp.stack([task.yaw, task.goal_yaw]))
+  start, goal = (jax.tree_util.tree_map(lambda x, i=i: x[i], both) for i in range(2))
+  pos, quat = world.object_pose(goal)
+  return start, world.render(goal).rgb, pos[task.target], quat[task.target]

@@ -18,11 +18,9 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import hashlib
 import json
 import math
 import pathlib
-import re
 import time
 from typing import Any
 
@@ -38,9 +36,11 @@ from flax.training import train_state
 from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
+from poke_jax import checkpointing
 from poke_jax import locks
 from poke_jax.data import dataset
 from poke_jax.models import losses
+from poke_jax.models import networks
 from poke_jax.models import poke_model
 from poke_jax.training import augment
 from poke_jax.training import input_pipeline
@@ -54,8 +54,7 @@ class NonFiniteLoss(FloatingPointError):
   """The loss (or the parameters) became NaN or Inf."""
 
 
-class CorruptCheckpoint(ValueError):
-  """A checkpoint that cannot be read or whose contents differ from their digest."""
+
 
 
 def make_optimizer(config: ml_collections.ConfigDict) -> optax.GradientTransformation:
@@ -76,23 +75,9 @@ def make_optimizer(config: ml_collections.ConfigDict) -> optax.GradientTransform
   return optax.chain(optax.clip_by_global_norm(t.grad_clip), adam)
 
 
-def dummy_batch(config, batch_size: int = 2) -> dict[str, jax.Array]:
-  h, w = config.render.height, config.render.width
-  return dict(image_before=jnp.zeros((batch_size, h, w, 3), jnp.uint8),
-              image_after=jnp.zeros((batch_size, h, w, 3), jnp.uint8),
-              location_bin=jnp.zeros(batch_size, jnp.int32),
-              angle_bin=jnp.zeros(batch_size, jnp.int32),
-              length_bin=jnp.zeros(batch_size, jnp.int32),
-              poke=jnp.zeros((batch_size, 4), jnp.float32),
-              executed=jnp.ones(batch_size, bool))
-
-
 def create_train_state(config, key: jax.Array) -> TrainState:
-  model = poke_model.PokeModel(config)
-  b = dummy_batch(config)
-  params = model.init(key, b['image_before'], b['image_after'], b['location_bin'],
-                      b['angle_bin'], losses.normalize_poke(b['poke'], config))['params']
-  return TrainState.create(apply_fn=model.apply, params=params, tx=make_optimizer(config),
+  return TrainState.create(apply_fn=poke_model.PokeModel(config).apply,
+                           params=networks.init_params(config, key), tx=make_optimizer(config),
                            rng=jax.random.PRNGKey(config.seed + 1))
 
 
@@ -138,11 +123,7 @@ def global_array(tree, sharding: NamedSharding):
   return jax.tree_util.tree_map(put, tree)
 
 
-def to_host(tree):
-  """Replicated jax.Arrays (metrics, the step) -> numpy, from this process's first shard
-  (`jax.device_get` cannot fetch arrays that span other processes' devices)."""
-  return jax.tree_util.tree_map(
-      lambda x: np.asarray(x.addressable_data(0)) if isinstance(x, jax.Array) else x, tree)
+
 
 
 def _check_dataset(config, source) -> None:
@@ -206,7 +187,7 @@ def evaluate(config, params, source, mesh, max_batches: int = 0, step=None) -> d
     batch = global_array(input_pipeline.read(source, range(i * bs, (i + 1) * bs)), sharding)
     m = step(params, batch)
     totals = m if totals is None else jax.tree_util.tree_map(jnp.add, totals, m)
-  return {k: float(v) / n for k, v in to_host(totals).items()}
+  return {k: float(v) / n for k, v in checkpointing.to_host(totals).items()}
 
 
 def ensure_dataset(config, workdir: pathlib.Path) -> pathlib.Path:
@@ -285,7 +266,7 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
       (workdir / 'checkpoints').absolute(),
       options=ocp.CheckpointManagerOptions(max_to_keep=t.keep_checkpoints,
                                            save_interval_steps=t.checkpoint_every))
-  digests = Digests(workdir, primary)
+  digests = checkpointing.Digests(workdir, primary)
   changes = {}
   if manager.latest_step() is not None:
     try:
@@ -295,8 +276,8 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
       manager.close()
       raise
     if primary:
-      print(f'resumed from step {int(to_host(state.step))}')
-  start = int(to_host(state.step))
+      print(f'resumed from step {int(checkpointing.to_host(state.step))}')
+  start = int(checkpointing.to_host(state.step))
   # Written once the run's checkpoints are known to fit it, so that a command that fails
   # leaves a finished run's config.json as it was.
   if primary:
@@ -341,11 +322,11 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
       done = step + 1   # Steps are counted from 1, as in metrics.jsonl.
       acc = (_Accumulator.empty(metrics) if acc is None else acc).add(metrics, done)
       saving = manager.should_save(done)
-      bad_step = int(to_host(acc.bad_step)) if saving else -1
+      bad_step = int(checkpointing.to_host(acc.bad_step)) if saving else -1
       if bad_step >= 0:  # Never checkpoint a non-finite state.
         raise NonFiniteLoss(f'loss is not finite at step {bad_step}')
       if done % t.log_every == 0 or done == end:
-        host = to_host(acc)
+        host = checkpointing.to_host(acc)
         if host.bad_step >= 0:
           raise NonFiniteLoss(f'loss is not finite at step {int(host.bad_step)}')
         rate = (done - last) * t.batch_size / (time.perf_counter() - tic)
@@ -378,7 +359,7 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
     if batches is not None:
       batches.close()
   manager.wait_until_finished()
-  final = int(to_host(state.step))
+  final = int(checkpointing.to_host(state.step))
   summary = dict(step=final, workdir=str(workdir), data_dir=str(data_dir),
                  data_on_device=bool(on_device), devices=len(devices),
                  processes=jax.process_count())
@@ -442,130 +423,25 @@ def _config_changes(config, workdir: pathlib.Path) -> dict:
   return changes
 
 
-def _first_line(e: BaseException) -> str:
-  text = str(e).strip()
-  return (text.splitlines()[0] if text else type(e).__name__)[:200]
-
-
-def restore(manager: ocp.CheckpointManager, step: int, target, workdir: pathlib.Path,
-            whose: str, hint: str = '', expected_digest: str | None = None):
-  """`target`'s pytree (a TrainState or its parameters) restored from checkpoint `step`.
-
-  A checkpoint whose stored shapes or structure do not fit `target` is a ValueError
-  naming the step and the workdir; one that cannot be read, or whose contents differ from
-  `expected_digest` (`digest` at save time; None: not checked), is a CorruptCheckpoint.
-  """
-  abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, target)
-  misfit = _misfit(manager, step, abstract)
-  if misfit:
-    raise ValueError(f'checkpoint at step {step} in {workdir} does not fit the model of '
-                     f'{whose}: {misfit}' + (f'; {hint}' if hint else ''))
-  try:
-    restored = manager.restore(step, args=ocp.args.StandardRestore(abstract))
-  except Exception as e:  # pylint: disable=broad-except  (orbax raises bare Exceptions)
-    # The stored shapes fit (`_misfit`): what fails now is reading the data.
-    raise CorruptCheckpoint(f'checkpoint at step {step} in {workdir} cannot be read: '
-                            f'{_first_line(e)}') from e
-  if expected_digest is not None and digest(restored) != expected_digest:
-    raise CorruptCheckpoint(f'checkpoint at step {step} in {workdir} is corrupt: its '
-                            f'contents differ from the digest written with it')
-  return restored
-
-
-def _path(keys) -> str:
-  """A leaf's key path as `[a][0][b]`, alike for attribute, dict and sequence keys."""
-  return re.sub(r'\.(\w+)', r'[\1]', jax.tree_util.keystr(keys)).replace("'", '')
-
-
-def _misfit(manager: ocp.CheckpointManager, step: int, abstract) -> str:
-  """Where checkpoint `step`'s stored shapes (its metadata, read before any array) differ
-  from `abstract`'s, '' if they agree or the metadata cannot be read. Checking first
-  keeps a restore that cannot fit from starting reads it would leave in flight."""
-  try:
-    stored = ocp.StandardCheckpointer().metadata(manager.directory / str(step) / 'default')
-    stored = getattr(stored, 'item_metadata', stored)
-    shapes = {_path(k): tuple(v.shape)
-              for k, v in jax.tree_util.tree_flatten_with_path(stored)[0]
-              if getattr(v, 'shape', None) is not None}
-  except Exception:  # pylint: disable=broad-except  (no metadata: restore decides)
-    return ''
-  if not shapes:
-    return ''
-  wanted = {_path(k): tuple(np.shape(v))
-            for k, v in jax.tree_util.tree_flatten_with_path(abstract)[0]}
-  for name, shape in wanted.items():
-    if name not in shapes:
-      return f'it has no {name}'
-    if shapes[name] != shape:
-      return f'{name} has shape {shapes[name]} there, {shape} in the model'
-  extra = sorted(set(shapes) - set(wanted))
-  return f'it has {extra[0]}, which the model lacks' if extra else ''
-
-
-def digest(tree) -> str:
-  """sha256 of a pytree's arrays (dtype, shape and bytes of each leaf, in tree order).
-  Integer leaves are hashed as int64, so that a step counter restored as another integer
-  type (or from a Python int) has the same digest."""
-  h = hashlib.sha256()
-  for leaf in jax.tree_util.tree_leaves(to_host(tree)):
-    a = np.asarray(leaf)
-    a = np.ascontiguousarray(a.astype(np.int64) if a.dtype.kind in 'iub' else a)
-    h.update(f'{a.dtype}{a.shape}'.encode())
-    h.update(a.tobytes())
-  return h.hexdigest()
-
-
-def all_finite(tree) -> bool:
-  return all(bool(np.all(np.isfinite(np.asarray(x)))) for x in jax.tree_util.tree_leaves(tree)
-             if np.issubdtype(np.asarray(x).dtype, np.inexact))
-
-
-DIGESTS_FILE = 'checkpoint_digests.json'
-
-
-class Digests:
-  """The digests of a run's checkpoints, WORKDIR/checkpoint_digests.json {step: sha256}
-  (written by process 0; checkpoints of runs from before it have none and are not
-  checked)."""
-
-  def __init__(self, workdir: pathlib.Path, primary: bool = True):
-    self.path, self.primary = workdir / DIGESTS_FILE, primary
-    try:
-      self.table = json.loads(self.path.read_text()) if self.path.is_file() else {}
-    except ValueError:
-      self.table = {}
-
-  def get(self, step: int) -> str | None:
-    return self.table.get(str(step))
-
-  def record(self, step: int, value: str, keep) -> None:
-    self.table = {k: v for k, v in self.table.items() if int(k) in set(keep)}
-    self.table[str(step)] = value
-    if self.primary:
-      tmp = self.path.with_suffix('.tmp')
-      tmp.write_text(json.dumps(self.table, sort_keys=True))
-      tmp.replace(self.path)
-
-
-def _save(manager: ocp.CheckpointManager, digests: Digests, step: int, state,
+def _save(manager: ocp.CheckpointManager, digests: checkpointing.Digests, step: int, state,
           force: bool = False) -> None:
   """Checkpoints `state` at `step` with its digest; never a non-finite state."""
-  host = to_host(state)
-  if not all_finite(host.params):
+  host = checkpointing.to_host(state)
+  if not checkpointing.all_finite(host.params):
     raise NonFiniteLoss(f'parameters are not finite after step {step}: not checkpointed')
   manager.save(step, args=ocp.args.StandardSave(state), force=force)
-  digests.record(step, digest(host), list(manager.all_steps()) + [step])
+  digests.record(step, checkpointing.digest(host), list(manager.all_steps()) + [step])
 
 
-def _resume(manager, state, workdir: pathlib.Path, digests: Digests, primary: bool):
+def _resume(manager, state, workdir: pathlib.Path, digests: checkpointing.Digests, primary: bool):
   """(state restored from the newest good checkpoint, manager): corrupt ones, newest
   first, are moved to WORKDIR/corrupt_checkpoints/ (kept, out of orbax's way)."""
   hint = f'resume with the config of {workdir / "config.json"} or train in another workdir'
   for step in sorted(manager.all_steps(), reverse=True):
     try:
-      return restore(manager, step, state, workdir, 'this config', hint,
-                     digests.get(step)), manager
-    except CorruptCheckpoint as e:
+      return checkpointing.restore(manager, step, state, workdir, 'this config', hint,
+                                   digests.get(step)), manager
+    except checkpointing.CorruptCheckpoint as e:
       aside = workdir / 'corrupt_checkpoints'
       if primary:
         aside.mkdir(exist_ok=True)
@@ -574,9 +450,9 @@ def _resume(manager, state, workdir: pathlib.Path, digests: Digests, primary: bo
       if jax.process_count() > 1:
         multihost_utils.sync_global_devices('corrupt checkpoint moved')
       manager.reload()
-  raise CorruptCheckpoint(f'no readable checkpoint left in {workdir / "checkpoints"} (the '
-                          f'corrupt ones are in {workdir / "corrupt_checkpoints"}): train in '
-                          f'another workdir')
+  raise checkpointing.CorruptCheckpoint(
+      f'no readable checkpoint left in {workdir / "checkpoints"} (the corrupt ones are in '
+      f'{workdir / "corrupt_checkpoints"}): train in another workdir')
 
 
 BEST_DIR, BEST_FILE = 'best', 'best.json'
@@ -623,7 +499,7 @@ class BestParams:
     if self.primary:
       tmp = self.path.with_suffix('.tmp')
       tmp.write_text(json.dumps(dict(step=step, metric=self.metric, value=value,
-                                     digest=digest(params))))
+                                     digest=checkpointing.digest(params))))
       tmp.replace(self.path)
     self.step, self.value = step, value
     return True

@@ -1,0 +1,85 @@
+"""The package's layers: no import cycles, and planning and evaluation free of training."""
+
+import ast
+import pathlib
+import subprocess
+import sys
+
+from conftest import ROOT
+
+PACKAGE = ROOT / 'poke_jax'
+
+
+def _module(path: pathlib.Path) -> str:
+  parts = path.relative_to(ROOT).with_suffix('').parts
+  return '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+
+
+def _graph() -> dict[str, set[str]]:
+  """{module: the poke_jax modules it imports}, from the source (imports inside functions
+  included), for every module of the package."""
+  modules = {_module(p): p for p in PACKAGE.rglob('*.py')}
+  graph = {}
+  for name, path in modules.items():
+    edges = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+      if isinstance(node, ast.Import):
+        targets = [a.name for a in node.names]
+      elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+        targets = [node.module] + [f'{node.module}.{a.name}' for a in node.names]
+      else:
+        continue
+      edges |= {t for t in targets if t in modules and t != name and t != 'poke_jax'}
+    graph[name] = edges
+  return graph
+
+
+def _cycle(graph) -> list[str]:
+  """One import cycle as a list of modules, [] if there is none."""
+  state, stack = {}, []
+
+  def visit(node):
+    state[node] = 'open'
+    stack.append(node)
+    for nxt in sorted(graph[node]):
+      if state.get(nxt) == 'open':
+        return stack[stack.index(nxt):] + [nxt]
+      if nxt not in state and (found := visit(nxt)):
+        return found
+    state[node] = 'done'
+    stack.pop()
+    return []
+
+  for node in sorted(graph):
+    if node not in state and (found := visit(node)):
+      return found
+  return []
+
+
+def test_the_package_has_no_import_cycles():
+  graph = _graph()
+  assert len(graph) > 30 and 'poke_jax.planning.episodes' in graph
+  assert _cycle(graph) == [], ' -> '.join(_cycle(graph))
+
+
+def test_cycles_are_found():
+  """The check itself: a graph with a cycle is caught."""
+  assert _cycle({'a': {'b'}, 'b': {'c'}, 'c': {'a'}, 'd': set()}) == ['a', 'b', 'c', 'a']
+  assert _cycle({'a': {'b'}, 'b': set()}) == []
+
+
+def test_planning_and_evaluation_import_nothing_from_training():
+  """At import time, in a fresh interpreter: the planners, the closed loop and loading a
+  trained model's parameters need no optimizer, no trainer and no input pipeline."""
+  code = ('import sys; import poke_jax.planning.episodes, poke_jax.planning.blob, '
+          'poke_jax.evaluation.runner, poke_jax.evaluation.checkpoints, '
+          'poke_jax.evaluation.figures; '
+          "print(sorted(m for m in sys.modules if m.startswith('poke_jax.training')))")
+  out = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True,
+                       timeout=300)
+  assert out.returncode == 0, out.stderr[-2000:]
+  assert out.stdout.strip().splitlines()[-1] == '[]'
+  graph = _graph()
+  for name, edges in graph.items():
+    if name.startswith(('poke_jax.planning', 'poke_jax.models', 'poke_jax.sim')):
+      assert not {e for e in edges if e.startswith('poke_jax.training')}, name
