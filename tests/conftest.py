@@ -63,8 +63,9 @@ def tiny_dataset(tmp_path_factory):
 
 # The two groups of test files that pytest-xdist's two workers run (`--dist loadgroup`,
 # pyproject.toml), about equal in time: closed-loop evaluation and the entry points, and
-# the world, data and training.
-CLOSED_LOOP = ('test_planning.py', 'test_entry_points.py', 'test_notebook.py', 'test_cli.py')
+# the world, data, training and the notebook (which runs last, when the other group's
+# evaluation fixture has filled the persistent compilation cache).
+CLOSED_LOOP = ('test_planning.py', 'test_entry_points.py', 'test_cli.py')
 
 
 def pytest_collection_modifyitems(items):

@@ -206,7 +206,8 @@ def test_missing_or_incompatible_checkpoints_name_the_workdir(tmp_path, eval_con
 def test_oracle_contact_and_slide_on_model(world):
   """The finger first touches a cube's face, edge-on or corner-on as turned, and a can's
   side between its apothem and radius whatever the heading; a push's stroke counts the slide-on."""
-  m, fr = world.mj_model, planners.FINGER_RADIUS
+  m, fr = world.mj_model, world.finger_radius
+  assert fr == pytest.approx(0.012)     # The finger capsule of arena.xml.
   outline = tasks_lib.footprint_outline(world)
   touch = lambda slot, yaw, angle: float(tasks_lib.first_touch(
       outline[slot], yaw, np.array([np.cos(angle), np.sin(angle)]), fr))
@@ -226,7 +227,7 @@ def test_oracle_contact_and_slide_on_model(world):
   xy, goal, contact, gain = np.zeros(2), np.array([0.06, 0.0]), 0.03, 1.0
   for a in (np.inf, 2.0):
     action, overshoots = planners.push_toward(xy, goal, 0.05, contact, (0.04, 0.12), gain,
-                                              decel=a, push_time=0.4)
+                                              decel=a, push_time=0.4, finger_radius=fr)
     stroke, end = float(action[3]), float(action[0] + 0.5 * action[3])
     slide_on = 0.0 if np.isinf(a) else (stroke / 0.4) ** 2 / (2 * a)
     np.testing.assert_allclose(end - (-contact - fr) + slide_on, gain * 0.06, atol=1e-6)

@@ -68,7 +68,9 @@ def _programs(world: world_lib.PokeWorld, poke_length: tuple[float, float]) -> d
   def push(pixel, goal_pixel, z, size):
     xy, goal = lift(pixel, z), lift(goal_pixel, z)
     # The template's size stands for both the bounding and the footprint radius.
-    return planners.push_toward(xy, goal, size, size, poke_length)[0], jnp.linalg.norm(goal - xy)
+    action = planners.push_toward(xy, goal, size, size, poke_length,
+                                  finger_radius=world.finger_radius)[0]
+    return action, jnp.linalg.norm(goal - xy)
 
   def object_size(pixel, corner, z):
     """Half the template's diagonal on the table at the object's spot, in metres."""

@@ -64,18 +64,16 @@ def bins_to_action(world: world_lib.PokeWorld, bins: labels.Bins, frame: render_
   return jnp.concatenate([p[:2], jnp.stack([theta, size])])
 
 
-FINGER_RADIUS = 0.012   # The finger capsule's radius in arena.xml.
-
-
 def push_toward(xy: jax.Array, goal_xy: jax.Array, radius: jax.Array, contact: jax.Array,
                 poke_length: tuple[float, float], gain: float = 0.8,
                 clearance: float = 0.02, decel: jax.Array | float = jnp.inf,
-                push_time: float = 1.0) -> tuple[jax.Array, jax.Array]:
+                push_time: float = 1.0, *,
+                finger_radius: float) -> tuple[jax.Array, jax.Array]:
   """A poke that pushes an object at `xy` straight towards `goal_xy`, and whether even the
   shortest poke would overshoot by more than the object is now off.
 
   The finger comes down `clearance` behind the object's bounding `radius`, meets it at
-  `contact` (footprint reach along the push) plus the finger's radius, and pushes it
+  `contact` (footprint reach along the push) plus `finger_radius`, and pushes it
   so far that, with the slide-on after the finger stops (speed v = stroke / `push_time`,
   slowing at `decel`: v^2 / (2 decel)), the object travels `gain` of the distance: short
   of the goal, as a repeated push corrects an undershoot better than an overshoot. The
@@ -87,7 +85,7 @@ def push_toward(xy: jax.Array, goal_xy: jax.Array, radius: jax.Array, contact: j
   dist = jnp.linalg.norm(delta)
   u = delta / jnp.maximum(dist, 1e-9)
   start = xy - (radius + clearance) * u
-  reach = radius + clearance - contact - FINGER_RADIUS     # Stroke before the finger touches.
+  reach = radius + clearance - contact - finger_radius     # Stroke before the finger touches.
   travel = gain * dist
   k = 1.0 / (2.0 * decel * push_time ** 2)                  # Slide-on per squared stroke.
   # The stroke y with (y - reach) + k y^2 = travel (the stable root of the quadratic).
@@ -111,6 +109,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
   lo, hi = (float(v) for v in config.sim.poke_length)
   radius = jnp.asarray(world.object_radius)
   outline = jnp.asarray(tasks_lib.footprint_outline(world), jnp.float32)
+  finger = world.finger_radius
   decel = jnp.asarray(tasks_lib.slide_on_decel(world), jnp.float32)
   push_time = config.sim.push_steps * float(world.mj_model.opt.timestep)
   apply = lambda params, method, *args: model.apply({'params': params}, *args, method=method)
@@ -168,12 +167,12 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     # Where the finger, pushing along u through the centre of mass, first touches it.
     u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
     yaw = world_lib.yaw_from_quat(quat[obs.target])
-    contact = tasks_lib.first_touch(outline[obs.target], yaw, u, FINGER_RADIUS) - FINGER_RADIUS
+    contact = tasks_lib.first_touch(outline[obs.target], yaw, u, finger) - finger
     # The finger comes down a clearance behind that first touch (not behind the bounding
     # radius, which for a long object turned across the push leaves a full stroke short).
-    action, overshoots = push_toward(xy, goal, contact + FINGER_RADIUS, contact, (lo, hi),
+    action, overshoots = push_toward(xy, goal, contact + finger, contact, (lo, hi),
                                      config.eval.oracle_gain, decel=decel[obs.target],
-                                     push_time=push_time)
+                                     push_time=push_time, finger_radius=finger)
     return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots
 
   return dict(greedy=greedy, forward_search=forward_search, random=random,

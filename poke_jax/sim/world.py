@@ -153,6 +153,7 @@ class PokeWorld:
     self.dof_adr = m.jnt_dofadr[joints]
     self.finger_qpos = m.jnt_qposadr[[m.joint(f'finger_{a}').id for a in 'xyz']]
     self.finger_dof = m.jnt_dofadr[[m.joint(f'finger_{a}').id for a in 'xyz']]
+    self.finger_radius = float(m.geom_size[m.geom('finger_tip').id][0])   # The capsule's.
     self.object_mass = m.body_subtreemass[self.body_ids].astype(np.float32)
     # The centre of mass in the body frame: object positions are these points, which a
     # rolling ball's body origin (on its surface) is not.
