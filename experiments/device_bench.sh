@@ -103,11 +103,11 @@ for part in "$@"; do
       # The runs of one seed train in one process; the seeds train at once on the one GPU
       # (the gpu variant's model leaves it mostly idle), each with a share of its memory.
       start=$SECONDS
-      seeds=$(echo ${SEEDS:-0} | tr , " "); nseeds=$(echo $seeds | wc -w)
+      seeds=$(echo ${SEEDS:-0} | tr , " ")
+      share=$(python3 -c "print(round(0.8 / $(echo $seeds | wc -w), 3))")
       for s in $seeds; do
-        XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.8 / $nseeds, 3))") \
-          python3 experiments/sweep.py --variant $variant --data_dir /tmp/gpu$pairs/data \
-          --out $runs --seeds $s ${POKER:-joint} > /tmp/poker_train_s$s.log 2>&1 &
+        XLA_PYTHON_CLIENT_MEM_FRACTION=$share python3 experiments/sweep.py --variant $variant \
+          --data_dir /tmp/gpu$pairs/data --out $runs --seeds $s ${POKER:-joint} > /tmp/poker_train_s$s.log 2>&1 &
       done
       wait $(jobs -p | grep -v "^$monitor$")
       for s in $seeds; do

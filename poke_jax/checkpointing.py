@@ -1,8 +1,8 @@
 """Checkpoints that say when they cannot be trusted: restores checked against the model's
 shapes before any array is read, digests of what was saved, and finiteness.
 
-Used by training (which writes checkpoints and their digests) and by whatever loads a
-trained model (evaluation, planning, notebooks), without depending on training.
+Used by training (which writes checkpoints and their digests) and by loading a trained
+model's parameters (`evaluation.checkpoints`), which does not depend on training.
 """
 
 from __future__ import annotations

@@ -30,8 +30,6 @@ with locks.hold(sys.argv[1], 'train'):
 """
 
 
-
-
 def _holder(workdir):
   """A process holding `workdir`'s lock (started and holding when this returns)."""
   proc = subprocess.Popen([sys.executable, '-c', HOLD, str(workdir)], stdout=subprocess.PIPE,

@@ -17,8 +17,6 @@ from poke_jax.evaluation import checkpoints
 from poke_jax.training import trainer
 
 
-
-
 def _params(workdir):
   manager = ocp.CheckpointManager((workdir / 'checkpoints').absolute())
   restored = manager.restore(manager.latest_step())

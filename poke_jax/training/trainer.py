@@ -54,9 +54,6 @@ class NonFiniteLoss(FloatingPointError):
   """The loss (or the parameters) became NaN or Inf."""
 
 
-
-
-
 def make_optimizer(config: ml_collections.ConfigDict) -> optax.GradientTransformation:
   t = config.train
   if t.schedule == 'cosine':
@@ -121,9 +118,6 @@ def global_array(tree, sharding: NamedSharding):
     x = np.asarray(x)
     return jax.make_array_from_callback(x.shape, sharding, lambda index: x[index])
   return jax.tree_util.tree_map(put, tree)
-
-
-
 
 
 def _check_dataset(config, source) -> None:
