@@ -13,6 +13,7 @@ import jax
 import numpy as np
 
 from poke_jax.configs import default
+from poke_jax.sim import batched
 from poke_jax.sim import probes
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
@@ -46,7 +47,7 @@ def main():
   errors, moved, central, off, shift = [], [], [], [], []
   for pool in pools:
     world = world_lib.PokeWorld(config.sim, config.render, pool)
-    fns = probes.batched(world)
+    fns = batched.jitted(world)
     slots = np.arange(b) % world.num_slots
     e, m = probes.central_pokes(world, fns, slots, rng)
     errors.append(e), moved.append(m)

@@ -13,7 +13,7 @@ import pytest
 
 from poke_jax.configs import default
 from poke_jax.data import dataset
-from poke_jax.sim import probes
+from poke_jax.sim import batched
 from poke_jax.sim import world as world_lib
 
 BATCH = 16
@@ -47,7 +47,7 @@ def world(tiny_config):
 @pytest.fixture(scope='session')
 def fns(world):
   """jit(vmap(...)) of the world's pure functions, for batches of BATCH worlds."""
-  return probes.batched(world)
+  return batched.jitted(world)
 
 
 @pytest.fixture(scope='session')

@@ -15,8 +15,8 @@ from poke_jax.configs import default
 from poke_jax.data import collect
 from poke_jax.data import dataset
 from poke_jax.data import labels
+from poke_jax.sim import batched
 from poke_jax.sim import cpu_physics
-from poke_jax.sim import probes
 from poke_jax.sim import world as world_lib
 
 TINY = f'--config={ROOT}/poke_jax/configs/default.py:tiny'
@@ -94,7 +94,7 @@ def test_backends_agree(world, fns):
 def test_warp_kernels_agree_with_jax_kernels(fns, tiny_config):
   """MJX's Warp implementation (run here on the CPU) against its JAX one: the same scenes
   (settled by each) and pokes, the same criterion as the two backends'."""
-  warp_fns = probes.batched(world_lib.PokeWorld(tiny_config.sim, tiny_config.render, 0, 'warp'))
+  warp_fns = batched.jitted(world_lib.PokeWorld(tiny_config.sim, tiny_config.render, 0, 'warp'))
   key = jax.random.key(22)
   moved, moved_warp = [], []
   for round_ in range(2):

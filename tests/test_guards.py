@@ -2,7 +2,6 @@
 cleanup of a dataset the disk could not hold."""
 
 import json
-import os
 import pathlib
 import subprocess
 import sys

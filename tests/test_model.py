@@ -3,6 +3,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from poke_jax.configs import default
 from poke_jax.data import labels
@@ -85,10 +86,10 @@ def test_model_options_train_and_decode():
     config.model.keypoints = 2
     config.train.augment = 'mirror'
   state = trainer.create_train_state(config, jax.random.PRNGKey(0))
-  batch = networks.example_batch(config, 4)
+  batch = networks.example_batch(poke_model.ModelSpec.from_config(config), 4)
   state, metrics = jax.jit(lambda s, b: trainer.train_step(config, s, b))(state, batch)
   assert np.isfinite(float(metrics['loss']))
-  model = poke_model.PokeModel(config)
+  model = networks.make_model(config)
   (loc, ang, length), probs = model.apply({'params': state.params}, batch['image_before'],
                                           batch['image_after'],
                                           method=poke_model.PokeModel.decode)
@@ -115,12 +116,12 @@ def test_forward_loss_is_the_l1_distance_over_features():
   config = default.get_config('tiny')
   state = trainer.create_train_state(config, jax.random.PRNGKey(0))
   rng = np.random.default_rng(0)
-  batch = networks.example_batch(config, 4)
+  model = networks.make_model(config)
+  batch = networks.example_batch(model.spec, 4)
   batch['image_before'] = jnp.asarray(rng.integers(0, 256, batch['image_before'].shape), jnp.uint8)
   batch['image_after'] = jnp.asarray(rng.integers(0, 256, batch['image_after'].shape), jnp.uint8)
-  model = poke_model.PokeModel(config)
-  _, metrics = losses.joint_loss(state.params, model, batch, config)
-  u = losses.normalize_poke(batch['poke'], config)
+  _, metrics = losses.joint_loss(state.params, model, batch, config.model.fwd_weight)
+  u = losses.normalize_poke(batch['poke'], model.spec)
   _, x_next, x_pred, _ = model.apply({'params': state.params}, batch['image_before'],
                                      batch['image_after'], batch['location_bin'],
                                      batch['angle_bin'], u)
@@ -132,7 +133,26 @@ def test_forward_loss_is_the_l1_distance_over_features():
                              config.model.fwd_weight * expected, rtol=1e-5)
   np.testing.assert_allclose(float(metrics['loss']),
                              float(metrics['inverse_loss'] + metrics['forward_term']), rtol=1e-6)
-  with config.unlocked():
-    config.model.fwd_weight = 0.0
-  _, inverse_only = losses.joint_loss(state.params, model, batch, config)
+  _, inverse_only = losses.joint_loss(state.params, model, batch, 0.0)
   assert float(inverse_only['loss']) == float(inverse_only['inverse_loss'])
+
+
+def test_model_spec_holds_what_the_model_reads():
+  """The model depends on its spec alone: fields outside it leave the spec (and so the
+  compiled model) unchanged, a run's config without the optional fields gets their
+  defaults, and bad settings fail when the spec is made."""
+  config = default.get_config('tiny')
+  spec = poke_model.ModelSpec.from_config(config)
+  other = config.copy_and_resolve_references()
+  with other.unlocked():
+    other.eval.num_episodes += 1
+    other.train.learning_rate *= 2
+    other.model.fwd_weight = 0.0
+    for field in ('keypoints', 'local_heads', 'dropout', 'pool'):
+      del other.model[field]
+  assert poke_model.ModelSpec.from_config(other) == spec and hash(spec) == hash(spec)
+  assert networks.make_model(config).spec.image_size == (config.render.height, config.render.width)
+  with config.unlocked():
+    config.model.local_heads, config.model.feature_dim = True, 8
+  with pytest.raises(ValueError, match='local_heads needs model.feature_dim=0'):
+    networks.make_model(config)

@@ -15,6 +15,7 @@ from poke_jax.evaluation import runner
 from poke_jax.planning import episodes
 from poke_jax.planning import planners
 from poke_jax.planning import tasks as tasks_lib
+from poke_jax.sim import geometry
 from poke_jax.training import trainer
 
 PLANNERS = ('oracle', 'greedy', 'random', 'blob')
@@ -174,7 +175,7 @@ def test_single_poke_suite_allows_one_poke(eval_config):
   world = runner.suite_world(eval_config, 'single')
   tasks = tasks_lib.make_suite(world, 'single', 2, seed=0, max_poke=0.12, max_pokes=8)
   assert np.all(np.asarray(tasks.budget) == 1)
-  assert np.all(tasks_lib.elongation(world)[np.asarray(tasks.target)] > 1.5)
+  assert np.all(geometry.elongation(world)[np.asarray(tasks.target)] > 1.5)
   params = planners.dummy_params(eval_config)
   for name in ('oracle', 'random', 'blob'):
     traj = episodes.run(world, name, eval_config, params, tasks)
@@ -208,8 +209,8 @@ def test_oracle_contact_and_slide_on_model(world):
   side between its apothem and radius whatever the heading; a push's stroke counts the slide-on."""
   m, fr = world.mj_model, world.finger_radius
   assert fr == pytest.approx(0.012)     # The finger capsule of arena.xml.
-  outline = tasks_lib.footprint_outline(world)
-  touch = lambda slot, yaw, angle: float(tasks_lib.first_touch(
+  outline = geometry.footprint_outline(world)
+  touch = lambda slot, yaw, angle: float(geometry.first_touch(
       outline[slot], yaw, np.array([np.cos(angle), np.sin(angle)]), fr))
   names = world.object_names
   cube, can = names.index('cube'), names.index('can')
@@ -221,7 +222,7 @@ def test_oracle_contact_and_slide_on_model(world):
   radius, sides = m.geom_size[g, 0], m.mesh_vertnum[m.geom_dataid[g]] // 2
   for yaw, angle in [(0.0, 0.3), (1.0, 2.0), (2.5, -1.2)]:
     assert radius * np.cos(np.pi / sides) + fr - 1e-6 < touch(can, yaw, angle) < radius + fr + 1e-6
-  decel = tasks_lib.slide_on_decel(world)
+  decel = geometry.slide_on_decel(world)
   assert np.all(decel > 1.0), decel   # Nothing rolls in the tiny world: all slide (g mu).
 
   xy, goal, contact, gain = np.zeros(2), np.array([0.06, 0.0]), 0.03, 1.0

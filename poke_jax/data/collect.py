@@ -35,8 +35,9 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
 from poke_jax.data import labels
+from poke_jax.sim import batched
 from poke_jax.sim import cpu_physics
-from poke_jax.sim import probes
+from poke_jax.sim import mjx_impl
 from poke_jax.sim import scene
 from poke_jax.sim import world as world_lib
 
@@ -73,14 +74,6 @@ def sample_poke(world: world_lib.PokeWorld, frame, key: jax.Array):
   return jnp.concatenate([p, jnp.stack([theta, length])]), pixel, found
 
 
-def keep_where(skip, old, new):
-  """Per world of a batch: `old` where skip [B] is True, else `new` (numpy or JAX pytrees)."""
-  xp = np if isinstance(jax.tree_util.tree_leaves(old)[0], np.ndarray) else jnp
-  return jax.tree_util.tree_map(
-      lambda a, b: xp.where(xp.asarray(skip).reshape((-1,) + (1,) * (a.ndim - 1)), a, b),
-      old, new)
-
-
 def largest_shift(pos_a: np.ndarray, pos_b: np.ndarray, mask: np.ndarray) -> np.ndarray:
   """Per world [B], the largest distance on the table plane between the positions
   [B, N, 3] of a present object (mask [B, N]) in two states."""
@@ -97,7 +90,7 @@ class _MjxBackend:
 
   def __init__(self, world):
     self.world = world
-    self.fns = probes.batched(world)
+    self.fns = batched.jitted(world)
     self._sample_scene = jax.jit(jax.vmap(world.sample_scene))
     devices = np.asarray(jax.local_devices() if world.impl == 'jax' else jax.local_devices()[:1])
     self.sharding = NamedSharding(Mesh(devices, ('worlds',)), P('worlds'))
@@ -168,7 +161,7 @@ class _CpuBackend:
         sub.object_mask, xy[idx], yaw[idx]))
 
   def select(self, cond, a, b):
-    qpos, qvel, steps = keep_where(~np.asarray(cond), (b.qpos, b.qvel, b.num_steps),
+    qpos, qvel, steps = world_lib.where(~np.asarray(cond), (b.qpos, b.qvel, b.num_steps),
                                    (a.qpos, a.qvel, a.num_steps))
     return cpu_physics.CpuState(qpos, qvel, a.object_mask, steps)
 
@@ -189,7 +182,7 @@ class Collector:
     if backend not in BACKENDS:
       raise ValueError(f'unknown physics backend {backend!r}: choose one of {BACKENDS}')
     self.config = config
-    impl = world_lib.resolve_impl(config.data.mjx_impl) if backend == 'mjx' else 'jax'
+    impl = mjx_impl.resolve_impl(config.data.mjx_impl) if backend == 'mjx' else 'jax'
     self.world = world_lib.PokeWorld(config.sim, config.render, pool, impl)
     self.bins = labels.Bins.from_config(config)
     self.backend = (_MjxBackend(self.world) if backend == 'mjx'
@@ -263,7 +256,7 @@ class Collector:
       state = new
       after = self._render(*self.backend.geoms(state), ep_keys, image_keys(step + 1))
       if cfg.render.noise_std > 0:  # A pair of the same scene shows the very same image twice.
-        after = keep_where(unchanged, frame, after)
+        after = world_lib.where(unchanged, frame, after)
       pos2, quat2 = self.backend.pose(state)
       ids, present, p0, q0 = self._compact(mask, pos, quat)
       _, _, p1, q1 = self._compact(mask, pos2, quat2)

@@ -28,6 +28,7 @@ import tqdm
 from poke_jax import locks
 from poke_jax.data import collect
 from poke_jax.data import tfds_compat
+from poke_jax.sim import mjx_impl
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
 
@@ -87,7 +88,7 @@ def config_fingerprint(config) -> str:
           if k not in ('batch_size', 'num_threads')}
   data['backend'] = resolve_backend(config)
   # MJX's kernels matter only to the mjx backend (and differ in float rounding alone).
-  data['mjx_impl'] = world_lib.resolve_impl(config.data.mjx_impl) if data['backend'] == 'mjx' else None
+  data['mjx_impl'] = mjx_impl.resolve_impl(config.data.mjx_impl) if data['backend'] == 'mjx' else None
   return json.dumps(dict(seed=config.seed, sim=config.sim.to_dict(),
                          render=config.render.to_dict(), data=data),
                     sort_keys=True, default=list)
@@ -274,7 +275,7 @@ def generate(config, data_dir: pathlib.Path) -> str:
   total = sum(s.num_examples for s in b.info.splits.values())
   backend = resolve_backend(config)
   if backend == 'mjx':
-    impl = world_lib.resolve_impl(config.data.mjx_impl)   # Warp's kernels use one device.
+    impl = mjx_impl.resolve_impl(config.data.mjx_impl)   # Warp's kernels use one device.
     where = f'{impl}, {jax.local_device_count() if impl == "jax" else 1} device(s)'
   else:
     where = f'{config.data.num_threads or os.cpu_count()} thread(s)'

@@ -74,7 +74,7 @@ def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
                               + ('' if step is None else f' at step {step}')
                               + (' in best/' if params_only else ''))
     if params_only:
-      target = networks.abstract_params(config)
+      target = networks.abstract_params(networks.make_model(config))
       expected = _best_record(workdir).get('digest')
     else:
       # A training checkpoint holds the optimizer's state too: its restore target (and

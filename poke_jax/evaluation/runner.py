@@ -30,6 +30,7 @@ from poke_jax.evaluation import metrics as metrics_lib
 from poke_jax.planning import episodes
 from poke_jax.planning import planners as planners_lib
 from poke_jax.planning import tasks as tasks_lib
+from poke_jax.sim import geometry
 from poke_jax.sim import world as world_lib
 
 _WORLDS: dict = {}
@@ -187,7 +188,7 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
   results, trajectories = {}, {}
   for suite, suite_parts in parts.items():
     targets = [np.asarray(t.target) for _, t in suite_parts]
-    long_axis = np.concatenate([tasks_lib.elongation(w)[i] > 1.5
+    long_axis = np.concatenate([geometry.elongation(w)[i] > 1.5
                                 for (w, _), i in zip(suite_parts, targets)])
     objects = np.concatenate([np.asarray(w.object_names)[i]
                               for (w, _), i in zip(suite_parts, targets)])

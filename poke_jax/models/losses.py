@@ -4,29 +4,28 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-import ml_collections
 import optax
 
 from poke_jax.models import poke_model
 
 
-def normalize_poke(poke: jax.Array, config: ml_collections.ConfigDict) -> jax.Array:
+def normalize_poke(poke: jax.Array, spec: poke_model.ModelSpec) -> jax.Array:
   """[B, 4] (x, y, theta, length) -> [B, 5]: x, y scaled to [-1, 1] by the arena,
   cos theta, sin theta, and the length scaled to [-1, 1] over its range."""
-  half = config.sim.arena_half
-  lo, hi = config.sim.poke_length
+  half = spec.arena_half
+  lo, hi = spec.poke_length
   theta = poke[:, 2]
   length = (poke[:, 3] - (lo + hi) / 2) / ((hi - lo) / 2)
   return jnp.stack([poke[:, 0] / half, poke[:, 1] / half, jnp.cos(theta), jnp.sin(theta),
                     length], -1)
 
 
-def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
+def joint_loss(params, model: poke_model.PokeModel, batch: dict, fwd_weight: float,
                rng: jax.Array | None = None):
   """L = L_inv + fwd_weight * L_fwd, the paper's joint loss.
 
   L_inv is the sum of the three heads' cross-entropies, each a mean over the batch.
-  No-poke pairs (length bin `data.length_bins`) count in the length head only; location
+  No-poke pairs (length bin `spec.length_bins`) count in the length head only; location
   and angle losses and accuracies average over the other pairs, whose poke moved something.
 
   L_fwd is the paper's L1 loss between the predicted and the encoded after-image features:
@@ -47,10 +46,10 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
 
   Args:
     params: model parameters.
-    model: a `PokeModel`.
+    model: a `PokeModel` (its spec gives the bins and the poke ranges).
     batch: dataset features (`image_before`, `image_after`, `location_bin`, `angle_bin`,
       `length_bin`, `poke`, `executed`), batched.
-    config: the full config (model.fwd_weight, data bins, sim ranges).
+    fwd_weight: lambda (`model.fwd_weight`): 0.1 the joint model, 0 inverse-only.
     rng: the step's key, for dropout (`model.dropout`); None evaluates (no dropout).
 
   Returns:
@@ -58,11 +57,11 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
     fwd_weight * L_fwd (`forward_term`) side by side, per-head cross-entropies and top-1
     accuracies.
   """
-  moved = batch['length_bin'] != config.data.length_bins   # False for no-poke pairs.
+  moved = batch['length_bin'] != model.spec.length_bins   # False for no-poke pairs.
   # The forward model sees the poke that ran, and u = 0 where none ran: a code no real
   # poke has (cos and sin of theta are never both 0).
   executed = batch['executed'] if 'executed' in batch else moved
-  u = normalize_poke(batch['poke'], config) * executed[:, None]
+  u = normalize_poke(batch['poke'], model.spec) * executed[:, None]
   x_t, x_next, x_pred, (loc, ang, length) = model.apply(
       {'params': params}, batch['image_before'], batch['image_after'], batch['location_bin'],
       batch['angle_bin'], u, train=rng is not None,
@@ -87,10 +86,10 @@ def joint_loss(params, model, batch: dict, config: ml_collections.ConfigDict,
   target = jax.lax.stop_gradient(x_next.astype(jnp.float32))
   unit = jnp.maximum(jnp.mean(jnp.linalg.norm(target, axis=-1)), 1e-6)
   forward = jnp.mean(jnp.sum(jnp.abs(x_pred.astype(jnp.float32) - target), -1)) / unit
-  forward_term = config.model.fwd_weight * forward
+  forward_term = fwd_weight * forward
   loss = inverse + forward_term
   # 'No poke' as the planners decode it (`most_likely_length`): probability at least 1/2.
-  no_poke = poke_model.most_likely_length(length) == config.data.length_bins
+  no_poke = poke_model.most_likely_length(length) == model.spec.length_bins
   metrics = dict(loss=loss, inverse_loss=inverse, forward_loss=forward,
                  forward_term=forward_term, location_ce=l_loc, angle_ce=l_ang, length_ce=l_len,
                  location_acc=acc(loc, batch['location_bin'], weight),

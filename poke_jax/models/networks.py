@@ -1,5 +1,8 @@
-"""The model's parameters without training: initialization from a config, for the
-trainer, the planners and checkpoint loading alike (none of which needs an optimizer)."""
+"""The model boundary: the model of a config and its parameters without training, for the
+trainer, the planners and checkpoint loading alike (none of which needs an optimizer).
+
+Below this module the model sees a `poke_model.ModelSpec` only; the config stops here.
+"""
 
 from __future__ import annotations
 
@@ -11,9 +14,14 @@ from poke_jax.models import losses
 from poke_jax.models import poke_model
 
 
-def example_batch(config: ml_collections.ConfigDict, batch_size: int = 2) -> dict[str, jax.Array]:
+def make_model(config: ml_collections.ConfigDict) -> poke_model.PokeModel:
+  """The joint model of `config` (its `ModelSpec`); raises ValueError on a bad setting."""
+  return poke_model.PokeModel(poke_model.ModelSpec.from_config(config))
+
+
+def example_batch(spec: poke_model.ModelSpec, batch_size: int = 2) -> dict[str, jax.Array]:
   """A batch of `batch_size` blank pairs with the dataset's features and shapes."""
-  h, w = config.render.height, config.render.width
+  h, w = spec.image_size
   return dict(image_before=jnp.zeros((batch_size, h, w, 3), jnp.uint8),
               image_after=jnp.zeros((batch_size, h, w, 3), jnp.uint8),
               location_bin=jnp.zeros(batch_size, jnp.int32),
@@ -23,14 +31,13 @@ def example_batch(config: ml_collections.ConfigDict, batch_size: int = 2) -> dic
               executed=jnp.ones(batch_size, bool))
 
 
-def init_params(config: ml_collections.ConfigDict, key: jax.Array) -> dict:
-  """Freshly initialized parameters of `config`'s model (encoder, inverse and forward)."""
-  b = example_batch(config)
-  return poke_model.PokeModel(config).init(
-      key, b['image_before'], b['image_after'], b['location_bin'], b['angle_bin'],
-      losses.normalize_poke(b['poke'], config))['params']
+def init_params(model: poke_model.PokeModel, key: jax.Array) -> dict:
+  """Freshly initialized parameters of `model` (encoder, inverse and forward)."""
+  b = example_batch(model.spec)
+  return model.init(key, b['image_before'], b['image_after'], b['location_bin'],
+                    b['angle_bin'], losses.normalize_poke(b['poke'], model.spec))['params']
 
 
-def abstract_params(config: ml_collections.ConfigDict) -> dict:
+def abstract_params(model: poke_model.PokeModel) -> dict:
   """The shapes and dtypes of `init_params` (a restore target), computing nothing."""
-  return jax.eval_shape(lambda key: init_params(config, key), jax.random.PRNGKey(0))
+  return jax.eval_shape(lambda key: init_params(model, key), jax.random.PRNGKey(0))

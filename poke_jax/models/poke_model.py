@@ -20,6 +20,7 @@ a prediction of x_t+1.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Sequence
 
@@ -189,24 +190,71 @@ class ForwardModel(nn.Module):
     return nn.Dense(x_t.shape[-1], dtype=self.dtype)(h)
 
 
+@dataclasses.dataclass(frozen=True)
+class ModelSpec:
+  """Everything the model reads: its own shape, the label bins, the image size and the
+  poke ranges that normalize u_t. A frozen, hashable value (a Flax module field and a
+  jit-static argument), so that the model depends on these fields alone, not on the
+  config they come from (`from_config`)."""
+  image_size: tuple[int, int]           # (H, W) of the camera images.
+  location_grid: int                    # Location bins per side (grid^2 classes).
+  angle_bins: int
+  length_bins: int                      # Executable lengths; one more class is 'no poke'.
+  arena_half: float                     # Poke x and y are scaled by it to [-1, 1].
+  poke_length: tuple[float, float]      # (shortest, longest) poke in metres.
+  features: tuple[int, ...]             # The encoder's five convolutions' channels.
+  conv1_kernel: int
+  conv1_stride: int
+  conv2_kernel: int
+  pools: tuple[int, ...]                # Convolutions followed by 3x3/2 max-pooling.
+  feature_dim: int                      # 0: x_t is the flattened conv5 map.
+  inverse_hidden: int
+  forward_hidden: int
+  dtype: str                            # Compute dtype (parameters stay float32).
+  keypoints: int = 0                    # k > 0: x_t also holds conv k's soft-argmax.
+  local_heads: bool = False             # Angle and length heads read conv5 around p.
+  dropout: float = 0.0                  # On the inverse trunk's hidden units, in training.
+  pool: str = 'slices'                  # `max_pool`'s implementation.
+
+  def __post_init__(self):
+    if self.local_heads and self.feature_dim:
+      raise ValueError('model.local_heads needs model.feature_dim=0 (the heads read the '
+                       'flattened conv5 map that x_t then is)')
+    if self.pool not in POOLS:
+      raise ValueError(f'model.pool={self.pool!r}: choose one of {POOLS}')
+
+  @classmethod
+  def from_config(cls, config: ml_collections.ConfigDict) -> 'ModelSpec':
+    """The spec of `config`'s model (its `model`, `data` bins, `render` size and `sim`
+    ranges); the optional fields keep their defaults where a run's config lacks them."""
+    m, e = config.model, config.model.encoder
+    optional = {k: m[k] for k in ('keypoints', 'local_heads', 'dropout', 'pool') if k in m}
+    return cls(image_size=(int(config.render.height), int(config.render.width)),
+               location_grid=int(config.data.location_grid),
+               angle_bins=int(config.data.angle_bins), length_bins=int(config.data.length_bins),
+               arena_half=float(config.sim.arena_half),
+               poke_length=tuple(float(v) for v in config.sim.poke_length),
+               features=tuple(int(f) for f in e.features), conv1_kernel=int(e.conv1_kernel),
+               conv1_stride=int(e.conv1_stride), conv2_kernel=int(e.conv2_kernel),
+               pools=tuple(int(p) for p in e.pools), feature_dim=int(m.feature_dim),
+               inverse_hidden=int(m.inverse_hidden), forward_hidden=int(m.forward_hidden),
+               dtype=str(m.dtype), **optional)
+
+  @property
+  def feature_map_shape(self) -> tuple[int, int, int]:
+    """(H, W, C) of the encoder's last feature map for the spec's image size."""
+    h, w = self.image_size
+    k, s = self.conv1_kernel, self.conv1_stride
+    h, w = (h - k) // s + 1, (w - k) // s + 1
+    for i in range(1, 6):   # As Encoder: 'SAME' convolutions, then 3x3/2 max-pools.
+      if i in self.pools and min(h, w) >= 3:
+        h, w = (h - 3) // 2 + 1, (w - 3) // 2 + 1
+    return h, w, self.features[-1]
+
+
 def check_config(config: ml_collections.ConfigDict) -> None:
   """Raises ValueError naming a model setting that cannot work."""
-  if config.model.get('local_heads') and config.model.feature_dim:
-    raise ValueError('model.local_heads needs model.feature_dim=0 (the heads read the '
-                     'flattened conv5 map that x_t then is)')
-  if config.model.get('pool', 'slices') not in POOLS:
-    raise ValueError(f'model.pool={config.model.pool!r}: choose one of {POOLS}')
-
-
-def feature_map_shape(config: ml_collections.ConfigDict) -> tuple[int, int, int]:
-  """(H, W, C) of the encoder's last feature map for the config's image size."""
-  e = config.model.encoder
-  h, w = config.render.height, config.render.width
-  h, w = (h - e.conv1_kernel) // e.conv1_stride + 1, (w - e.conv1_kernel) // e.conv1_stride + 1
-  for i in range(1, 6):   # As Encoder: 'SAME' convolutions, then 3x3/2 max-pools.
-    if i in e.pools and min(h, w) >= 3:
-      h, w = (h - 3) // 2 + 1, (w - 3) // 2 + 1
-  return h, w, e.features[-1]
+  ModelSpec.from_config(config)
 
 
 def most_likely_length(logits: jax.Array) -> jax.Array:
@@ -218,21 +266,16 @@ def most_likely_length(logits: jax.Array) -> jax.Array:
 
 class PokeModel(nn.Module):
   """The joint model. `__call__` runs everything training needs in one pass."""
-  config: ml_collections.ConfigDict
+  spec: ModelSpec
 
   def setup(self):
-    c = self.config.model
+    c = self.spec
     dtype = jnp.dtype(c.dtype)
-    self.encoder = Encoder(tuple(c.encoder.features), c.encoder.conv1_kernel,
-                           c.encoder.conv1_stride, c.encoder.conv2_kernel,
-                           tuple(c.encoder.pools), c.feature_dim, c.get('keypoints', 0),
-                           dtype, c.get('pool', 'slices'))
-    d = self.config.data
-    check_config(self.config)
-    self.inverse = InverseModel(d.location_grid ** 2, d.angle_bins, d.length_bins + 1,
-                                c.inverse_hidden, dtype, c.get('dropout', 0.0),
-                                feature_map_shape(self.config) if c.get('local_heads') else (),
-                                d.location_grid)
+    self.encoder = Encoder(c.features, c.conv1_kernel, c.conv1_stride, c.conv2_kernel,
+                           c.pools, c.feature_dim, c.keypoints, dtype, c.pool)
+    self.inverse = InverseModel(c.location_grid ** 2, c.angle_bins, c.length_bins + 1,
+                                c.inverse_hidden, dtype, c.dropout,
+                                c.feature_map_shape if c.local_heads else (), c.location_grid)
     self.forward_model = ForwardModel(c.forward_hidden, dtype)
 
   def encode_pair(self, before, after):

@@ -58,7 +58,7 @@ def _programs(world: world_lib.PokeWorld, poke_length: tuple[float, float]) -> d
 
   def advance(state, action, done, target):
     poked = world.poke(state, action)
-    state = jax.tree_util.tree_map(lambda old, new: jnp.where(done, old, new), state, poked)
+    state = world_lib.where(done, state, poked)
     pos, quat = world.object_pose(state)
     return state, dict(frame=world.render(state), pos=pos[target], quat=quat[target])
 

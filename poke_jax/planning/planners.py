@@ -30,8 +30,8 @@ from poke_jax.data import labels
 from poke_jax.models import losses
 from poke_jax.models import networks
 from poke_jax.models import poke_model
-from poke_jax.planning import tasks as tasks_lib
 from poke_jax.sim import actions
+from poke_jax.sim import geometry
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
 
@@ -104,13 +104,12 @@ def make_planner(name: str, world: world_lib.PokeWorld,
   """The jittable planner `name` (one of `JITTED`) for `world`."""
   if name not in JITTED:
     raise ValueError(f'unknown planner {name!r}: choose from {", ".join(PLANNERS)}')
-  model = poke_model.PokeModel(config)
+  model = networks.make_model(config)
   bins = labels.Bins.from_config(config)
   lo, hi = (float(v) for v in config.sim.poke_length)
-  radius = jnp.asarray(world.object_radius)
-  outline = jnp.asarray(tasks_lib.footprint_outline(world), jnp.float32)
+  outline = jnp.asarray(geometry.footprint_outline(world), jnp.float32)
   finger = world.finger_radius
-  decel = jnp.asarray(tasks_lib.slide_on_decel(world), jnp.float32)
+  decel = jnp.asarray(geometry.slide_on_decel(world), jnp.float32)
   push_time = config.sim.push_steps * float(world.mj_model.opt.timestep)
   apply = lambda params, method, *args: model.apply({'params': params}, *args, method=method)
 
@@ -145,7 +144,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     length = jnp.concatenate([length, jax.random.randint(u3, (m,), 0, bins.length_bins)])
     candidates = jax.vmap(lambda l, a, s: bins_to_action(world, bins, obs.frame, l, a, s))(
         loc, ang, length)
-    u = losses.normalize_poke(candidates, config)
+    u = losses.normalize_poke(candidates, model.spec)
     predicted = apply(params, poke_model.PokeModel.forward, jnp.repeat(x_t, n + m, 0), u)
     cost = jnp.mean(jnp.abs(predicted - x_goal), -1)
     best = jnp.argmin(cost)
@@ -167,7 +166,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     # Where the finger, pushing along u through the centre of mass, first touches it.
     u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
     yaw = world_lib.yaw_from_quat(quat[obs.target])
-    contact = tasks_lib.first_touch(outline[obs.target], yaw, u, finger) - finger
+    contact = geometry.first_touch(outline[obs.target], yaw, u, finger) - finger
     # The finger comes down a clearance behind that first touch (not behind the bounding
     # radius, which for a long object turned across the push leaves a full stroke short).
     action, overshoots = push_toward(xy, goal, contact + finger, contact, (lo, hi),
@@ -204,5 +203,5 @@ def uses_model(name: str) -> bool:
 
 def dummy_params(config) -> dict:
   """Parameters of an untrained model (for planners that ignore them, and for tests)."""
-  return networks.init_params(config, jax.random.PRNGKey(0))
+  return networks.init_params(networks.make_model(config), jax.random.PRNGKey(0))
 

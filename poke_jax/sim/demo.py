@@ -14,7 +14,7 @@ import ml_collections
 import numpy as np
 
 from poke_jax import viz
-from poke_jax.sim import probes
+from poke_jax.sim import batched
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
 
@@ -29,7 +29,7 @@ def poke_rollout(world: world_lib.PokeWorld, key: jax.Array, num_worlds: int,
     (frames, actions, states): frames[k] is the batch Frame before poke k (k = num_pokes
     is the last after-image), actions[k] the [B, 4] poke, states[k] the State.
   """
-  fns = probes.batched(world)
+  fns = batched.jitted(world)
   k_reset, k_poke = jax.random.split(key)
   state = fns['reset'](jax.random.split(k_reset, num_worlds))
   frames, acts, states = [fns['render'](state)], [], [state]

@@ -7,36 +7,12 @@ measurements as numpy arrays.
 
 from __future__ import annotations
 
-from typing import Callable
-
-import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from poke_jax.sim import actions
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
-
-
-def batched(world: world_lib.PokeWorld) -> dict[str, Callable]:
-  """The world's functions for batches of worlds, jitted, keyed by name: reset, place, poke
-  (the *_batch functions), render, random_pokes, pose (vmapped over qpos and geom poses,
-  so that they work for either MJX implementation)."""
-  def pose(state):
-    return jax.vmap(world.pose_from_qpos)(state.data.qpos)
-
-  def random_pokes(state, key):
-    keys = jax.random.split(key, state.object_mask.shape[0])
-    pos, _ = pose(state)
-    return jax.vmap(actions.random_poke_on, (None, 0, 0, 0))(world, state.object_mask, pos, keys)
-
-  def render(state):
-    return jax.vmap(world.renderer)(state.data.geom_xpos, state.data.geom_xmat)
-
-  return dict(reset=jax.jit(world.reset_batch), place=jax.jit(world.place_batch),
-              poke=jax.jit(world.poke_batch), render=jax.jit(render),
-              random_pokes=jax.jit(random_pokes), pose=jax.jit(pose))
 
 
 def _single_object_scenes(world, slots, xy, yaw):

@@ -20,32 +20,15 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 import ml_collections
-import mujoco
 import numpy as np
 from flax import struct
 from mujoco import mjx
 
+from poke_jax.sim import mjx_impl
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import scene
 
 GRAVITY = 9.81
-IMPLS = ('jax', 'warp')
-
-
-def warp_available() -> bool:
-  """Whether MJX's Warp implementation can run here (warp-lang installed, a CUDA GPU)."""
-  # pylint: disable-next=g-import-not-at-top
-  from mujoco.mjx import warp as mjx_warp
-  return mjx_warp.WARP_INSTALLED and jax.default_backend() == 'gpu'
-
-
-def resolve_impl(impl: str) -> str:
-  """'auto' -> 'warp' where `warp_available()`, else 'jax'; other names unchanged."""
-  if impl == 'auto':
-    return 'warp' if warp_available() else 'jax'
-  if impl not in IMPLS:
-    raise ValueError(f"unknown MJX implementation {impl!r}: choose 'auto' or one of {IMPLS}")
-  return impl
 
 
 @struct.dataclass
@@ -86,21 +69,27 @@ def centre_of_mass(origin, quat, offset, xp=np):
   return origin + offset + w * t + xp.cross(v, t)
 
 
+def where(cond, a, b, whole=None):
+  """`a` where `cond` holds, else `b`, leaf by leaf of two pytrees of one structure: the one
+  way finished worlds are frozen while others go on. `cond`'s dims lead every leaf's (a
+  batch's [B], or [] for one world); numpy leaves give numpy. Leaves that `whole` (a
+  pytree of bools like `a`) marks carry no world axis (buffers MuJoCo Warp shares across
+  a batch's worlds) and are taken from `a` as they are."""
+  xp = np if isinstance(jax.tree_util.tree_leaves(a)[0], np.ndarray) else jnp
+  cond = xp.asarray(cond)
+  def pick(keep_a, x, y):
+    if keep_a:
+      return x
+    return xp.where(cond.reshape(cond.shape + (1,) * (x.ndim - cond.ndim)), x, y)
+  if whole is None:
+    whole = jax.tree_util.tree_map(lambda _: False, a)
+  return jax.tree_util.tree_map(pick, whole, a, b)
+
+
 def yaw_from_quat(quat: jax.Array) -> jax.Array:
   """Heading (rotation about world z) of [..., 4] wxyz quaternions."""
   w, x, y, z = (quat[..., i] for i in range(4))
   return jnp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
-def _quiet_solver_limits(model: mjx.Model) -> mjx.Model:
-  """Warp's kernels print a warning at every step that a solver iteration cap is reached;
-  the C engine and MJX's JAX kernels stop there silently, as `option.iterations` asks.
-  Overflow of the contact and constraint buffers still warns."""
-  # pylint: disable-next=g-import-not-at-top
-  from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
-  quiet = OverflowType.ALL & ~(OverflowType.ITERATIONS | OverflowType.LS_ITERATIONS)
-  opt = model.opt.replace(_impl=model.opt._impl.replace(warn_overflow=int(quiet)))  # pylint: disable=protected-access
-  return model.replace(opt=opt)
 
 
 def num_pools(sim: ml_collections.ConfigDict) -> int:
@@ -118,10 +107,10 @@ class PokeWorld:
 
     `impl` is MJX's implementation: 'jax' (any device; the per-world functions work under
     `vmap`) or 'warp' (MuJoCo Warp kernels, much faster on NVIDIA GPUs; needs the
-    `warp-lang` package and runs the *_batch functions only). See `resolve_impl`.
+    `warp-lang` package and runs the *_batch functions only). See `mjx_impl.resolve_impl`.
     """
-    if impl not in IMPLS:
-      raise ValueError(f'unknown MJX implementation {impl!r}: choose one of {IMPLS}')
+    if impl not in mjx_impl.IMPLS:
+      raise ValueError(f'unknown MJX implementation {impl!r}: choose one of {mjx_impl.IMPLS}')
     self.config = sim
     self.impl = impl
     pools = scene.object_pools(
@@ -141,12 +130,7 @@ class PokeWorld:
     self.mj_model = scene.build_model(self.object_names, sim.assets_dir or scene.ASSETS_DIR,
                                       sim.max_geom_pairs)
     m = self.mj_model
-    if impl == 'warp':
-      import warp  # pylint: disable=g-import-not-at-top
-      warp.config.quiet = True   # No banner on start.
-    self.mjx_model = mjx.put_model(m, impl=impl)
-    if impl == 'warp':
-      self.mjx_model = _quiet_solver_limits(self.mjx_model)
+    self.mjx_model = mjx_impl.put_model(m, impl)
     self.body_ids = np.array([m.body(f'obj{i}/{n}').id for i, n in enumerate(self.object_names)])
     joints = [m.joint(f'obj{i}/joint').id for i in range(self.num_slots)]
     self.qpos_adr = m.jnt_qposadr[joints]
@@ -249,22 +233,12 @@ class PokeWorld:
   # implementation (whose contact buffers are shared by all worlds of a batch) runs too.
 
   def _shared(self, data: mjx.Data):
-    """Per leaf of a batch's data: True for buffers all worlds share (Warp's contacts), which
-    carry no world axis; False for per-world leaves."""
-    if self.impl == 'jax':
-      return jax.tree_util.tree_map(lambda _: False, data)
-    # pylint: disable-next=g-import-not-at-top
-    from mujoco.mjx._src.types import tree_path_to_attr_str
-    from mujoco.mjx.warp import types as warp_types  # pylint: disable=g-import-not-at-top
-    per_world = warp_types._BATCH_DIM['Data']  # pylint: disable=protected-access
-    return jax.tree_util.tree_map_with_path(
-        lambda path, _: not per_world.get(tree_path_to_attr_str(path), True), data)
+    """Per leaf of a batch's data: whether all its worlds share it (`mjx_impl.shared_leaves`)."""
+    return mjx_impl.shared_leaves(data, self.impl)
 
   def _where(self, cond: jax.Array, new: mjx.Data, old: mjx.Data) -> mjx.Data:
     """Per world: `new` where cond [B] holds, else `old` (shared buffers: `new`)."""
-    def pick(shared, a, b):
-      return a if shared else jnp.where(cond.reshape((-1,) + (1,) * (a.ndim - 1)), a, b)
-    return jax.tree_util.tree_map(pick, self._shared(new), new, old)
+    return where(cond, new, old, self._shared(new))
 
   def _batch_fn(self, fn):
     """`fn(model, data)` of MJX applied to a batch of worlds (Warp's kernels take the batch
@@ -275,25 +249,8 @@ class PokeWorld:
 
   def _batch_data(self, qpos: jax.Array) -> mjx.Data:
     """Fresh data of a batch of worlds at positions qpos [B, nq]."""
-    batch = qpos.shape[0]
-    if self.impl == 'jax':
-      data = jax.vmap(lambda _: mjx.make_data(self.mjx_model))(qpos)
-      return data.replace(qpos=qpos.astype(data.qpos.dtype))
-    cfg = self.config
-    with jax.ensure_compile_time_eval():   # A host-side template, also when traced.
-      template = mjx.make_data(self.mj_model, impl='warp', naconmax=batch * cfg.warp_contacts,
-                               njmax=cfg.warp_constraints)
-
-    def widen(shared, leaf):
-      leaf = np.asarray(leaf)
-      if not shared:
-        return jnp.broadcast_to(leaf, (batch,) + leaf.shape)
-      if leaf.size and np.all(leaf == leaf.flat[0]):   # Not a large constant in the program.
-        return jnp.full(leaf.shape, leaf.flat[0], leaf.dtype)
-      return jnp.asarray(leaf)
-
-    data = jax.tree_util.tree_map(widen, self._shared(template), template)
-    return data.replace(qpos=qpos.astype(data.qpos.dtype))
+    return mjx_impl.batch_data(self.mj_model, self.mjx_model, self.impl, qpos,
+                               self.config.warp_contacts, self.config.warp_constraints)
 
   def _simulate(self, data: mjx.Data, busy, drive) -> tuple[mjx.Data, jax.Array]:
     """Steps each world of a batch while `busy(data, steps)` [B] holds; `drive(data, steps)`
@@ -365,9 +322,8 @@ class PokeWorld:
 
   def select(self, cond: jax.Array, a: State, b: State) -> State:
     """Per world of a batch: `a` where cond [B] holds, else `b`."""
-    return State(data=self._where(cond, a.data, b.data),
-                 object_mask=jnp.where(cond[:, None], a.object_mask, b.object_mask),
-                 num_steps=jnp.where(cond, a.num_steps, b.num_steps))
+    return where(cond, a, b, State(data=self._shared(a.data), object_mask=False,
+                                   num_steps=False))
 
   def _one(self, batch_fn, *args):
     """A batch function applied to one world (unbatched arguments and result)."""

@@ -73,24 +73,26 @@ def make_optimizer(config: ml_collections.ConfigDict) -> optax.GradientTransform
 
 
 def create_train_state(config, key: jax.Array) -> TrainState:
-  return TrainState.create(apply_fn=poke_model.PokeModel(config).apply,
-                           params=networks.init_params(config, key), tx=make_optimizer(config),
+  model = networks.make_model(config)
+  return TrainState.create(apply_fn=model.apply, params=networks.init_params(model, key),
+                           tx=make_optimizer(config),
                            rng=jax.random.PRNGKey(config.seed + 1))
 
 
 def train_step(config, state: TrainState, batch: dict) -> tuple[TrainState, dict]:
   """One Adam step on the joint loss; pure, jitted by the caller with `state` donated."""
-  model = poke_model.PokeModel(config)
+  model = networks.make_model(config)
   rng = jax.random.fold_in(state.rng, state.step)
   batch = augment.apply(batch, jax.random.fold_in(rng, 1), config)
-  grad_fn = jax.value_and_grad(lambda p: losses.joint_loss(p, model, batch, config, rng),
-                               has_aux=True)
+  grad_fn = jax.value_and_grad(
+      lambda p: losses.joint_loss(p, model, batch, config.model.fwd_weight, rng), has_aux=True)
   (_, metrics), grads = grad_fn(state.params)
   return state.apply_gradients(grads=grads), metrics
 
 
 def eval_step(config, params, batch: dict) -> dict:
-  return losses.joint_loss(params, poke_model.PokeModel(config), batch, config)[1]
+  model = networks.make_model(config)
+  return losses.joint_loss(params, model, batch, config.model.fwd_weight)[1]
 
 
 @struct.dataclass

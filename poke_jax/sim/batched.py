@@ -1,0 +1,35 @@
+"""The world's functions for batches of worlds, jitted once per world.
+
+Data collection, the demo, the benchmark and the tests all step many worlds at once
+through the same programs: `jitted(world)` builds them (the world's *_batch functions,
+and a renderer, random pokes and poses vmapped over the batch).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import jax
+
+from poke_jax.sim import actions
+from poke_jax.sim import world as world_lib
+
+
+def jitted(world: world_lib.PokeWorld) -> dict[str, Callable]:
+  """The world's functions for batches of worlds, jitted, keyed by name: reset, place, poke
+  (the *_batch functions), render, random_pokes, pose (vmapped over qpos and geom poses,
+  so that they work for either MJX implementation)."""
+  def pose(state):
+    return jax.vmap(world.pose_from_qpos)(state.data.qpos)
+
+  def random_pokes(state, key):
+    keys = jax.random.split(key, state.object_mask.shape[0])
+    pos, _ = pose(state)
+    return jax.vmap(actions.random_poke_on, (None, 0, 0, 0))(world, state.object_mask, pos, keys)
+
+  def render(state):
+    return jax.vmap(world.renderer)(state.data.geom_xpos, state.data.geom_xmat)
+
+  return dict(reset=jax.jit(world.reset_batch), place=jax.jit(world.place_batch),
+              poke=jax.jit(world.poke_batch), render=jax.jit(render),
+              random_pokes=jax.jit(random_pokes), pose=jax.jit(pose))
