@@ -62,10 +62,10 @@ def tiny_dataset(tmp_path_factory):
 
 
 # The two groups of test files that pytest-xdist's two workers run (`--dist loadgroup`,
-# pyproject.toml), about equal in time: closed-loop evaluation and the entry points, and
-# the world, data, training and the notebook (which runs last, when the other group's
-# evaluation fixture has filled the persistent compilation cache).
-CLOSED_LOOP = ('test_planning.py', 'test_entry_points.py', 'test_cli.py')
+# pyproject.toml), about equal in time: closed-loop evaluation, the entry points and the
+# notebook (which run after the evaluation fixture has filled the persistent compilation
+# cache with the episode programs), and the world, data and training.
+CLOSED_LOOP = ('test_planning.py', 'test_entry_points.py', 'test_cli.py', 'test_notebook.py')
 
 
 def pytest_collection_modifyitems(items):

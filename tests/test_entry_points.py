@@ -18,15 +18,24 @@ def _run(*args):
                         text=True, timeout=1200)
 
 
-def test_train_ends_with_a_short_evaluation_then_evaluate_loads_it(tiny_dataset, tmp_path):
-  _, data_dir, _ = tiny_dataset
+def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
+  """The whole experiment in one command (tiny config), then the
+  evaluation entry point on its run."""
   work = tmp_path / 'run'
-  out = _run('poke_jax.experiments.train', TINY, f'--workdir={work}',
-             '--config.data.backend=mujoco', f'--config.train.data_dir={data_dir}')
+  out = _run('poke_jax.experiments.pipeline', TINY, f'--workdir={work}',
+             '--config.data.backend=mujoco',
+             '--config.eval.suites=near,far', '--config.eval.planners=greedy,blob')
   assert out.returncode == 0, out.stderr[-3000:]
-  assert 'greedy' in out.stdout and 'blob' in out.stdout
-  short = json.loads((work / 'eval' / 'after_training' / 'metrics.json').read_text())
-  assert set(short) == {'near', 'far'} and set(short['near']) == {'greedy', 'blob'}
+  assert 'greedy' in out.stdout and 'blob' in out.stdout and '| total |' in out.stdout
+  summary = json.loads((work / 'pipeline.json').read_text())
+  assert set(summary['stages_s']) == {'generate', 'train', 'evaluate'}
+  assert all(s > 0 for s in summary['stages_s'].values())
+  assert summary['train']['step'] == 6 and 'location_acc' in summary['train']['validation']
+  assert {(r['suite'], r['planner']) for r in summary['evaluation']} == {
+      (s, p) for s in ('near', 'far') for p in ('greedy', 'blob')}
+  stored = json.loads((work / 'eval' / 'metrics.json').read_text())
+  assert set(stored) == {'near', 'far'} and set(stored['near']) == {'greedy', 'blob'}
+  assert (work / 'data').is_dir() and (work / 'pipeline.md').is_file()
   # Two runs evaluated together (here the same run twice): the model's planner per run.
   twin = tmp_path / 'twin'
   shutil.copytree(work, twin)

@@ -1,4 +1,4 @@
-"""Closed-loop evaluation: tasks, planners in jit(vmap(episode)), metrics and outputs."""
+"""Closed-loop evaluation: tasks, planners in vmapped episodes, metrics and outputs."""
 
 import json
 import pathlib
@@ -236,9 +236,10 @@ def test_oracle_contact_and_slide_on_model(world):
 
 
 def test_episode_compiles_once_per_batch_size(evaluation, eval_config):
-  """One program serves every jittable planner, both suites of a world and weights
-  trained with any lambda; `release` drops it (the evaluation does, world by world).
-  Last in the module: the tests above reuse the evaluation's programs."""
+  """One physics program pair serves every planner (blob too), one planner program every
+  jittable planner, both suites of a world and weights trained with any lambda;
+  `release` drops them (the evaluation does, world by world). Last in the module: the
+  tests above reuse the evaluation's programs."""
   del evaluation  # Its programs are kept (release=False).
   world = runner.suite_world(eval_config, 'near')
   assert runner.suite_world(eval_config, 'far') is world
@@ -249,9 +250,11 @@ def test_episode_compiles_once_per_batch_size(evaluation, eval_config):
     inverse.eval.num_episodes = 5
   for suite, config in (('near', eval_config), ('far', inverse)):
     tasks = runner.suite_tasks(config, suite, 2)[1]
-    for name in ('oracle', 'greedy', 'random'):
+    for name in ('oracle', 'greedy', 'random', 'blob'):
       episodes.run(world, name, config, params, tasks)
-  fn = episodes.batched_episodes(world, eval_config)
-  assert episodes.batched_episodes(world, inverse) is fn and fn._cache_size() == 1
+  physics, act = episodes.physics(world), episodes.act_fn(world, eval_config)
+  assert episodes.act_fn(world, inverse) is act and act._cache_size() == 1
+  assert physics['begin']._cache_size() == physics['advance']._cache_size() == 1
   episodes.release(world)
-  assert episodes.batched_episodes(world, eval_config)._cache_size() == 0
+  assert episodes.act_fn(world, eval_config)._cache_size() == 0
+  assert episodes.physics(world)['advance']._cache_size() == 0

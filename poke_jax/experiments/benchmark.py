@@ -10,8 +10,8 @@ no disk writes), for each physics backend at 64x64 and 227x227 (`--backends`, `-
 train: training samples/s and model FLOPs utilization of `train_step`.
 write: TFDS writes of dataset pairs/s (`--batch` canned pairs of each `--sizes` image
 size through the dataset builder, no physics): what `generate` adds to synthesis.
-eval: closed-loop episodes/s of the `greedy` planner (`--batch` episodes of up to
-`eval.max_pokes` pokes in one jit(vmap(episode)) call) on `near` tasks.
+eval: closed-loop episodes/s of the `greedy` planner and the blob baseline (`--batch`
+episodes of up to `eval.max_pokes` pokes, `episodes.run`) on `near` tasks.
 Compile time is reported separately and excluded from the rates.
 """
 
@@ -141,24 +141,25 @@ def benchmark_write(config, size: int, pairs: int) -> dict:
 
 
 def benchmark_eval(config, batch: int, repeats: int, planner: str = 'greedy') -> dict:
-  """Times jit(vmap(episode)) of `planner` on `batch` near tasks (untrained model)."""
+  """Times the closed-loop episodes (`episodes.run`: begin, then act and advance per poke)
+  of `planner` on `batch` near tasks (untrained model, which never stops before
+  `eval.max_pokes`), the first call (compilation included) apart."""
   from poke_jax.evaluation import runner  # pylint: disable=g-import-not-at-top
   from poke_jax.planning import episodes, planners  # pylint: disable=g-import-not-at-top
   world, tasks = runner.suite_tasks(config, 'near', batch)
   params = planners.dummy_params(config)
-  fn = episodes.batched_episodes(world, config)
-  which = episodes.planner_index(planner)
-  keys = jax.random.split(jax.random.key(0), batch)
-  out, first = _timed(fn, params, tasks, keys, which)
+  start = time.perf_counter()
+  traj = episodes.run(world, planner, config, params, tasks, seed=0)
+  first = time.perf_counter() - start
   start = time.perf_counter()
   for r in range(repeats):
-    out = fn(params, tasks, jax.random.split(jax.random.key(r + 1), batch), which)
-  jax.block_until_ready(out)
+    traj = episodes.run(world, planner, config, params, tasks, seed=r + 1)
   seconds = (time.perf_counter() - start) / repeats
+  pokes = float(traj['num_pokes'].mean())
   return {'planner': planner, 'episodes': batch, 'max_pokes': config.eval.max_pokes,
-          'first_call_s incl. compile': first, 'seconds_per_batch': seconds,
-          'episodes_per_s': batch / seconds,
-          'pokes_per_s (max_pokes per episode)': batch * config.eval.max_pokes / seconds}
+          'pokes per episode': pokes, 'first_call_s incl. compile': first,
+          'seconds_per_batch': seconds, 'episodes_per_s': batch / seconds,
+          'pokes_per_s': batch * pokes / seconds}
 
 
 # bf16 dense matrix rate per chip, as measured on the device machines (TFLOP/s).
@@ -251,7 +252,9 @@ def main(argv):
   elif FLAGS.only == 'eval':
     print(f'eval benchmark: variant={config.variant} batch={FLAGS.batch} '
           f'device={jax.devices()[0]}')
-    results = benchmark_eval(config, FLAGS.batch, FLAGS.repeats)
+    for planner in ('greedy', 'blob'):
+      print(_one_line(benchmark_eval(config, FLAGS.batch, FLAGS.repeats, planner)), flush=True)
+    return
   elif FLAGS.only == 'write':
     print(f'write benchmark: variant={config.variant} pairs={FLAGS.batch} '
           f'(TFDS array_record, no physics)')

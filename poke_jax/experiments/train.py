@@ -20,10 +20,9 @@ import json
 import jax
 from absl import flags
 
-from poke_jax.evaluation import checkpoints
+from poke_jax import pipeline
 from poke_jax.evaluation import figures
 from poke_jax.evaluation import metrics
-from poke_jax.evaluation import runner
 from poke_jax.experiments import cli
 from poke_jax.training import trainer
 
@@ -52,10 +51,9 @@ def main(argv):
     print('closed-loop evaluation: run poke_jax.experiments.evaluate --workdir '
           f'{workdir} on one host')
   elif 'validation' in summary and short.num_episodes > 0:  # Training finished.
-    params, _ = checkpoints.load_params(config, workdir)
     print(f'closed-loop evaluation: {short.num_episodes} episodes per suite')
-    results = runner.evaluate(config, params, workdir / 'eval' / 'after_training',
-                              short.suites, short.planners, short.num_episodes)
+    results = pipeline.closed_loop(config, workdir, workdir / 'eval' / 'after_training',
+                                   short.suites, short.planners, short.num_episodes)
     print(figures.table(results, metrics.METRICS))
     print(f'evaluation written to {workdir / "eval" / "after_training"}')
 

@@ -1,108 +1,90 @@
 """Closed-loop episodes: render -> plan -> poke -> simulate, for a batch of tasks at once.
 
-`episodes_fn(world, planners, max_pokes)` returns one pure function of
-(params, tasks, keys, which) for a batch of tasks: the initial and goal scenes are
-simulated, then `lax.scan` runs up to `max_pokes` steps over the whole batch, each
-rendering every world, planning for each (vmapped) and poking the worlds whose episode
-goes on (a stopped episode keeps its state). Once every episode of the batch has stopped,
-by its planner or its task's poke budget, the remaining steps skip the physics
-(`lax.cond`), so that batches that stop early, or single-poke suites, cost what they use.
-`which` picks the planner with `lax.switch`; it is not batched, so only that planner
-runs, and one compiled program serves every jittable planner (the physics, which
-dominates compile time, is compiled once). `batched_episodes` jits it: every episode of
-a suite in one call, with no Python loop per poke or per episode.
+Every planner runs through one loop over pokes (`run`), whose steps are programs jitted
+and vmapped over the batch's episodes and compiled once per world and batch size:
+  begin:   the initial and goal scenes simulated (`tasks.start_and_goal`), the first
+           image and the target's pose;
+  act:     the jittable planners (`planners.JITTED`) on the current images, `which`
+           picking one with `lax.switch` (not batched, so only that planner runs);
+  advance: the poke of every episode that goes on (a stopped episode keeps its state,
+           `world.where`), the next image and the target's pose.
+The blob baseline plans on the host (OpenCV) between the same begin and advance, so the
+physics, which dominates compile time, is compiled once for every planner. An episode
+ends when its planner stops or after its task's poke budget (at most `eval.max_pokes`);
+the loop ends once every episode of the batch has, so that batches that stop early, and
+single-poke suites, cost what they use. Between steps only the stop flags [B] come to
+the host (and, for blob, the images).
 """
 
 from __future__ import annotations
 
-from typing import Sequence
-
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from poke_jax.planning import blob
 from poke_jax.planning import planners as planners_lib
 from poke_jax.planning import tasks as tasks_lib
 from poke_jax.sim import world as world_lib
 
-
-def episodes_fn(world: world_lib.PokeWorld, planners: Sequence[planners_lib.Planner],
-                max_pokes: int):
-  """The episodes of a batch of tasks as a pure function (params, tasks, keys, which) ->
-  trajectory dict, `which` the index of the planner in `planners` and keys [B]: images
-  [B, max_pokes + 1, H, W, 3] (before each step, then the final image), actions
-  [B, max_pokes, 4], executed [B, max_pokes], num_pokes [B], target poses at the start,
-  the end and the goal, the goal images and the tasks' poke budgets. An episode ends when its planner stops or
-  after its task's `budget` pokes (at most `max_pokes`)."""
-  planners = tuple(planners)
-  target_pose = lambda state, target: tuple(x[target] for x in world.object_pose(state))
-
-  def plan(params, state, goal_rgb, target, goal_pos, key, which):
-    frame = world.render(state)
-    obs = planners_lib.Observation(frame=frame, goal_rgb=goal_rgb, state=state,
-                                   target=target, goal_pos=goal_pos)
-    action, stop = jax.lax.switch(which, planners, params, obs, key)
-    return frame.rgb, action, stop
-
-  def run(params, tasks: tasks_lib.Task, keys: jax.Array, which: jax.Array):
-    states, goal_rgb, goal_pos, goal_quat = jax.vmap(
-        lambda t: tasks_lib.start_and_goal(world, t))(tasks)
-    pos0, quat0 = jax.vmap(target_pose)(states, tasks.target)
-    step_keys = jnp.swapaxes(jax.vmap(lambda k: jax.random.split(k, max_pokes))(keys), 0, 1)
-
-    def step(carry, inputs):
-      states, done = carry
-      k, t = inputs
-      rgb, action, stop = jax.vmap(plan, (None, 0, 0, 0, 0, 0, None))(
-          params, states, goal_rgb, tasks.target, goal_pos, k, which)
-      stop = stop | done | (t >= tasks.budget)
-
-      def poke(states):
-        return world.select(stop, states, jax.vmap(world.poke)(states, action))
-
-      states = jax.lax.cond(jnp.all(stop), lambda s: s, poke, states)
-      return (states, stop), (rgb, action, ~stop)
-
-    (states, _), (images, actions, executed) = jax.lax.scan(
-        step, (states, jnp.zeros(keys.shape[0], bool)), (step_keys, jnp.arange(max_pokes)))
-    pos, quat = jax.vmap(target_pose)(states, tasks.target)
-    final = jax.vmap(world.render)(states).rgb
-    images = jnp.concatenate([jnp.swapaxes(images, 0, 1), final[:, None]], 1)
-    executed = jnp.swapaxes(executed, 0, 1)
-    return dict(images=images, actions=jnp.swapaxes(actions, 0, 1), executed=executed,
-                num_pokes=jnp.sum(executed.astype(jnp.int32), 1), start_pos=pos0,
-                start_quat=quat0, final_pos=pos, final_quat=quat, goal_pos=goal_pos,
-                goal_quat=goal_quat, goal_rgb=goal_rgb, budget=tasks.budget)
-
-  return run
+_PHYSICS: dict = {}
+_ACT: dict = {}
 
 
-_COMPILED: dict = {}
+def physics(world: world_lib.PokeWorld) -> dict:
+  """`begin(tasks)` -> (states, first) and `advance(states, pokes, done, target)` ->
+  (states, step) of `world`, jit(vmap) over episodes, built once per world: `first` and
+  `step` hold the `frame` rendered and the target's `pos` and `quat`; `first` also the
+  `goal_rgb` image and the settled `goal_pos` and `goal_quat`."""
+  if id(world) not in _PHYSICS:
+    def observe(state, target):
+      pos, quat = world.object_pose(state)
+      return dict(frame=world.render(state), pos=pos[target], quat=quat[target])
+
+    def begin(task):
+      start, goal_rgb, goal_pos, goal_quat = tasks_lib.start_and_goal(world, task)
+      return start, dict(observe(start, task.target), goal_rgb=goal_rgb, goal_pos=goal_pos,
+                         goal_quat=goal_quat)
+
+    def advance(state, action, done, target):
+      state = world_lib.where(done, state, world.poke(state, action))
+      return state, observe(state, target)
+
+    _PHYSICS[id(world)] = (world, dict(begin=jax.jit(jax.vmap(begin)),
+                                       advance=jax.jit(jax.vmap(advance))))
+  return _PHYSICS[id(world)][1]
 
 
-def batched_episodes(world: world_lib.PokeWorld, config):
-  """The jitted `episodes_fn` of every jittable planner (`planners.JITTED`; pass
-  `planner_index(name)` as `which`), cached per world and the config's planning fields
-  (`planners.planning_key`), so that each (world, batch size) compiles once per process,
-  whichever planners run and whatever the weights were trained with."""
+def act_fn(world: world_lib.PokeWorld, config):
+  """The jitted `act(params, states, frames, goal_rgb, targets, goal_pos, keys, which)` ->
+  (pokes [B, 4], stop [B]) of every jittable planner (`which`: `planner_index(name)`),
+  cached per world and the config's planning fields (`planners.planning_key`), so that
+  it compiles once per (world, batch size) whatever the weights were trained with."""
   key = (id(world), planners_lib.planning_key(config))
-  if key not in _COMPILED:
-    fns = [planners_lib.make_planner(n, world, config) for n in planners_lib.JITTED]
-    _COMPILED[key] = (world, jax.jit(episodes_fn(world, fns, config.eval.max_pokes)))
-  return _COMPILED[key][1]
+  if key not in _ACT:
+    fns = tuple(planners_lib.make_planner(n, world, config) for n in planners_lib.JITTED)
+
+    def plan(params, state, frame, goal_rgb, target, goal_pos, key, which):
+      obs = planners_lib.Observation(frame=frame, goal_rgb=goal_rgb, state=state,
+                                     target=target, goal_pos=goal_pos)
+      return jax.lax.switch(which, fns, params, obs, key)
+
+    _ACT[key] = (world, jax.jit(jax.vmap(plan, (None, 0, 0, 0, 0, 0, 0, None))))
+  return _ACT[key][1]
 
 
 def release(world: world_lib.PokeWorld) -> None:
-  """Drops the compiled closed-loop programs of `world` (every planner's, the blob
-  baseline's), so that their executables can be freed; the next run compiles again (or
-  loads them from JAX's persistent compilation cache, where one is set)."""
-  for key in [k for k in _COMPILED if k[0] == id(world)]:
-    del _COMPILED[key]
+  """Drops the compiled closed-loop programs of `world` (the physics, every planner's),
+  so that their executables can be freed; the next run compiles again (or loads them
+  from JAX's persistent compilation cache, where one is set)."""
+  for cache in (_PHYSICS, _ACT):
+    for key in [k for k in cache if (k[0] if isinstance(k, tuple) else k) == id(world)]:
+      del cache[key]
   blob.release(world)
 
 
 def planner_index(name: str) -> jax.Array:
-  """`which` for `batched_episodes` of planner `name`."""
+  """`which` for `act_fn` of planner `name`."""
   if name not in planners_lib.JITTED:
     raise ValueError(f'{name!r} is not a jittable planner: choose from '
                      f'{", ".join(planners_lib.JITTED)}')
@@ -111,9 +93,51 @@ def planner_index(name: str) -> jax.Array:
 
 def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.Task,
         seed: int = 0) -> dict:
-  """Runs planner `name` on every task of a batch; returns the trajectories as numpy."""
+  """Runs planner `name` on every task of a batch; returns the trajectories as numpy:
+  images [B, max_pokes + 1, H, W, 3] (before each step, then the final image), actions
+  [B, max_pokes, 4], executed [B, max_pokes], num_pokes [B], the target's poses at the
+  start (`start_pos`, `start_quat`), the end (`final_*`) and the goal (`goal_*`), the
+  goal images and the tasks' poke budgets. Steps after every episode has ended repeat
+  the final image with no poke executed. `seed` draws the planners' keys (one per
+  episode and step)."""
+  max_pokes = config.eval.max_pokes
+  fns = physics(world)
+  states, first = fns['begin'](tasks)
+  target, budget = tasks.target, np.asarray(tasks.budget)
+  b = budget.shape[0]
   if name == 'blob':
-    return blob.run(world, config, tasks)
-  keys = jax.random.split(jax.random.key(seed), tasks.target.shape[0])
-  fn = batched_episodes(world, config)
-  return jax.device_get(fn(params, tasks, keys, planner_index(name)))
+    host = jax.device_get(first)
+    blob_act = blob.planner(world, config, host, np.asarray(target))
+    act = lambda t, states, frame: blob_act(np.asarray(frame.rgb))
+  else:
+    fn, which = act_fn(world, config), planner_index(name)
+    keys = jax.vmap(lambda k: jax.random.split(k, max_pokes))(
+        jax.random.split(jax.random.key(seed), b))
+    act = lambda t, states, frame: fn(params, states, frame, first['goal_rgb'], target,
+                                      first['goal_pos'], keys[:, t], which)
+  frame, pos, quat = first['frame'], first['pos'], first['quat']
+  images, actions, executed = [], [], []
+  done = np.zeros(b, bool)
+  for t in range(max_pokes):
+    images.append(frame.rgb)
+    action, stop = act(t, states, frame)
+    done = done | np.asarray(stop) | (t >= budget)
+    actions.append(action)
+    executed.append(~done)
+    if done.all():   # Nothing moves any more.
+      break
+    states, step = fns['advance'](states, action, jnp.asarray(done), target)
+    frame, pos, quat = step['frame'], step['pos'], step['quat']
+  images, actions, pos, quat = jax.device_get((images, actions, pos, quat))
+  rest = max_pokes - len(images)
+  final = np.asarray(jax.device_get(frame.rgb))
+  images = np.stack(images + [final] * (rest + 1), 1)
+  actions = np.stack(actions + [np.zeros_like(actions[0])] * rest, 1).astype(np.float32)
+  executed = np.stack(executed + [np.zeros(b, bool)] * rest, 1)
+  host = jax.device_get({k: first[k] for k in ('pos', 'quat', 'goal_pos', 'goal_quat',
+                                                'goal_rgb')})
+  return dict(images=images, actions=actions, executed=executed,
+              num_pokes=executed.sum(1).astype(np.int32), start_pos=host['pos'],
+              start_quat=host['quat'], final_pos=pos, final_quat=quat,
+              goal_pos=host['goal_pos'], goal_quat=host['goal_quat'],
+              goal_rgb=host['goal_rgb'], budget=budget)
