@@ -108,7 +108,9 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   if name == 'blob':
     host = jax.device_get(first)
     blob_act = blob.planner(world, config, host, np.asarray(target))
-    act = lambda t, states, frame: blob_act(np.asarray(frame.rgb))
+    # Its pokes go to the device as the jitted planners' do (one `advance` program).
+    act = lambda t, states, frame: jax.tree_util.tree_map(jnp.asarray,
+                                                          blob_act(np.asarray(frame.rgb)))
   else:
     fn, which = act_fn(world, config), planner_index(name)
     keys = jax.vmap(lambda k: jax.random.split(k, max_pokes))(
