@@ -5,14 +5,21 @@ uses the session-scoped functions below with one batch shape (BATCH worlds). JAX
 persistent compilation cache (in .jax_cache/) makes reruns faster still.
 """
 
+import contextlib
+import importlib
+import io
 import os
 import pathlib
+import subprocess
+import sys
 
 import jax
 import pytest
+from absl import flags
 
 from poke_jax.configs import default
 from poke_jax.data import dataset
+from poke_jax.experiments import cli
 from poke_jax.sim import batched
 from poke_jax.sim import world as world_lib
 
@@ -32,6 +39,35 @@ def tiny_train_config(data_dir, **train):
     for k, v in train.items():
       config.train[k] = v
   return config
+
+
+def _reset_flags():
+  """Every flag back to unparsed, without the config's override flags (`--config.x`),
+  which ml_collections defines while it parses and would define again."""
+  for name in [n for n in flags.FLAGS if n.startswith('config.')]:
+    delattr(flags.FLAGS, name)
+  flags.FLAGS.unparse_flags()
+
+
+def run_entry_point(name: str, *args: str) -> subprocess.CompletedProcess:
+  """`python -m poke_jax.experiments.NAME ARGS` run in this process, its flags parsed
+  anew: the exit code and what it printed, as a subprocess's, without the seconds a fresh
+  interpreter spends importing JAX and MuJoCo. For the entry points' error paths; the
+  tests of what they write (and of a whole stderr) run them as subprocesses."""
+  module = importlib.import_module(f'poke_jax.experiments.{name}')
+  _reset_flags()
+  out, err, hook, argv = io.StringIO(), io.StringIO(), sys.unraisablehook, sys.argv
+  sys.argv = [name, *args]   # ml_collections reads the config overrides from sys.argv.
+  try:
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+      cli.run(module.main, sys.argv)
+    code = 0
+  except SystemExit as e:
+    code = 0 if e.code is None else e.code
+  finally:
+    sys.unraisablehook, sys.argv = hook, argv   # cli.run silences the hook after an error.
+    _reset_flags()
+  return subprocess.CompletedProcess([name, *args], code, out.getvalue(), err.getvalue())
 
 
 @pytest.fixture(scope='session')

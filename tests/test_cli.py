@@ -8,6 +8,8 @@ import sys
 import cv2
 import pytest
 
+from conftest import run_entry_point
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TINY = f'--config={ROOT}/poke_jax/configs/default.py:tiny'
 
@@ -34,15 +36,15 @@ def test_show_world_writes_pictures(tmp_path):
 def test_workdir_that_is_a_file(tmp_path):
   path = tmp_path / 'taken'
   path.write_text('keep me')
-  result = _run('show_world', TINY, '--workdir', str(path))
+  result = run_entry_point('show_world', TINY, '--workdir', str(path))
   assert result.returncode == 1
   assert _error_lines(result) == [f'error: workdir {path} exists and is not a directory']
   assert path.read_text() == 'keep me'
 
 
 def test_unknown_object(tmp_path):
-  result = _run('show_world', TINY, '--config.sim.objects=cube,teapot',
-                '--workdir', str(tmp_path))
+  result = run_entry_point('show_world', TINY, '--config.sim.objects=cube,teapot',
+                           '--workdir', str(tmp_path))
   assert result.returncode == 1
   [line] = _error_lines(result)
   assert 'teapot' in line
@@ -54,13 +56,15 @@ def test_mistyped_config_field(tmp_path):
   assert result.returncode == 1
   assert result.stderr.strip().splitlines() == [
       'error: no config field num_objcts Did you mean "num_objects" instead of "num_objcts"?']
-  result = _run('show_world', TINY, '--config.sim.num_objects=two', '--workdir', str(tmp_path))
+  result = run_entry_point('show_world', TINY, '--config.sim.num_objects=two',
+                           '--workdir', str(tmp_path))
   assert result.returncode == 1 and len(result.stderr.strip().splitlines()) == 1
   assert _error_lines(result)[0].startswith('error: flag --config.sim.num_objects=two')
 
 
 def test_reversed_poke_length(tmp_path):
-  result = _run('generate', TINY, '--config.sim.poke_length=(0.1,0.02)', '--workdir', str(tmp_path))
+  result = run_entry_point('generate', TINY, '--config.sim.poke_length=(0.1,0.02)',
+                           '--workdir', str(tmp_path))
   assert result.returncode == 1
   assert _error_lines(result) == ['error: sim.poke_length=(0.1, 0.02) must be (shortest, '
                                   'longest) with 0 < shortest <= longest']
@@ -68,7 +72,7 @@ def test_reversed_poke_length(tmp_path):
 
 @pytest.mark.parametrize('flag', ['--batch=0', '--repeats=-1'])
 def test_benchmark_rejects_bad_sizes(flag):
-  result = _run('benchmark', TINY, flag)
+  result = run_entry_point('benchmark', TINY, flag)
   assert result.returncode == 1
   assert _error_lines(result) == ['error: --batch and --repeats must be positive']
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import BATCH, ROOT
+from conftest import run_entry_point
 from poke_jax.configs import default
 from poke_jax.data import collect
 from poke_jax.data import dataset
@@ -218,9 +219,7 @@ def test_incomplete_generation_is_not_loaded(tmp_path):
 
 
 def _generate(*args):
-  env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(ROOT / '.jax_cache'))
-  return subprocess.run([sys.executable, '-m', 'poke_jax.experiments.generate', TINY, *args],
-                        capture_output=True, text=True, cwd=ROOT, env=env, timeout=600)
+  return run_entry_point('generate', TINY, *args)
 
 
 @pytest.mark.parametrize('flag, message', [

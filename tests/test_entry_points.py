@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 from conftest import ROOT
+from conftest import run_entry_point
 
 TINY = '--config=poke_jax/configs/default.py:tiny'
 
@@ -52,10 +53,10 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
 
 
 def test_evaluate_several_runs_needs_out_and_distinct_names(tmp_path):
-  out = _run('poke_jax.experiments.evaluate', TINY, f'--workdirs={tmp_path}/a,{tmp_path}/b')
+  out = run_entry_point('evaluate', TINY, f'--workdirs={tmp_path}/a,{tmp_path}/b')
   assert out.returncode == 1 and out.stderr.strip().splitlines()[-1].startswith('error: --workdirs needs --out')
-  out = _run('poke_jax.experiments.evaluate', TINY, f'--workdirs={tmp_path}/a/x,{tmp_path}/b/x',
-             f'--out={tmp_path}/o')
+  out = run_entry_point('evaluate', TINY, f'--workdirs={tmp_path}/a/x,{tmp_path}/b/x',
+                        f'--out={tmp_path}/o')
   assert out.returncode == 1 and 'must differ' in out.stderr.strip().splitlines()[-1]
 
 

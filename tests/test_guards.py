@@ -12,6 +12,7 @@ import orbax.checkpoint as ocp
 import pytest
 
 from conftest import ROOT
+from conftest import run_entry_point
 from conftest import tiny_train_config
 from poke_jax import checkpointing
 from poke_jax import locks
@@ -60,10 +61,8 @@ def test_a_held_workdir_is_refused_and_a_dead_holder_frees_it(tiny_dataset, tmp_
 def test_train_entry_point_on_a_held_workdir_is_one_line(tmp_path):
   proc = _holder(tmp_path)
   try:
-    result = subprocess.run([sys.executable, '-m', 'poke_jax.experiments.train',
-                             f'--config={ROOT}/poke_jax/configs/default.py:tiny',
-                             f'--workdir={tmp_path}'], capture_output=True, text=True,
-                            cwd=ROOT, timeout=300)
+    result = run_entry_point('train', f'--config={ROOT}/poke_jax/configs/default.py:tiny',
+                             f'--workdir={tmp_path}')
   finally:
     proc.kill()
     proc.wait()
@@ -167,11 +166,9 @@ def test_train_entry_point_resume_that_does_not_fit_is_one_line(tiny_dataset, tm
   _, data_dir, _ = tiny_dataset
   trainer.train_and_evaluate(tiny_train_config(data_dir), tmp_path)
   written = (tmp_path / 'config.json').read_text()
-  result = subprocess.run([sys.executable, '-m', 'poke_jax.experiments.train',
-                           f'--config={ROOT}/poke_jax/configs/default.py:tiny',
+  result = run_entry_point('train', f'--config={ROOT}/poke_jax/configs/default.py:tiny',
                            f'--workdir={tmp_path}', f'--config.train.data_dir={data_dir}',
-                           '--config.data.backend=mujoco', '--config.model.inverse_hidden=32'],
-                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+                           '--config.data.backend=mujoco', '--config.model.inverse_hidden=32')
   assert result.returncode == 1
   lines = [l for l in result.stderr.splitlines() if l.strip() and not l[:1] in 'WI' or
            l.startswith('error')]

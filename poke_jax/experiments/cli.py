@@ -29,6 +29,11 @@ class UserError(Exception):
 
 
 def define_flags(default_workdir: str | None = None) -> None:
+  """Defines --config and --workdir, once per process: a process that imports several
+  entry points (the tests run their error paths in one) shares them, with the first
+  definition's default workdir."""
+  if 'config' in flags.FLAGS:
+    return
   config_flags.DEFINE_config_file('config', DEFAULT_CONFIG, 'Config file and variant.',
                                   lock_config=True)
   flags.DEFINE_string('workdir', default_workdir, 'Directory for outputs.')
@@ -64,8 +69,9 @@ def _parse_flags(argv: list[str]) -> list[str]:
     sys.exit(1)
 
 
-def run(main: Callable[[list[str]], None]) -> None:
-  """absl's app.run with the project's errors shown as `error: ...` and exit code 1."""
+def run(main: Callable[[list[str]], None], argv: list[str] | None = None) -> None:
+  """absl's app.run with the project's errors shown as `error: ...` and exit code 1;
+  `argv` (the program name first) replaces sys.argv."""
   def guarded(argv):
     logging.set_verbosity(logging.WARNING)  # Library INFO chatter (orbax, TFDS, JAX).
     try:
@@ -77,4 +83,4 @@ def run(main: Callable[[list[str]], None]) -> None:
       # exit with "Exception ignored" tracebacks: the one line above says what failed.
       sys.unraisablehook = lambda unraisable: None
       sys.exit(1)
-  app.run(guarded, flags_parser=_parse_flags)
+  app.run(guarded, argv=argv, flags_parser=_parse_flags)
