@@ -77,9 +77,9 @@ def release(world: world_lib.PokeWorld) -> None:
   """Drops the compiled closed-loop programs of `world` (the physics, every planner's),
   so that their executables can be freed; the next run compiles again (or loads them
   from JAX's persistent compilation cache, where one is set)."""
-  for cache in (_PHYSICS, _ACT):
-    for key in [k for k in cache if (k[0] if isinstance(k, tuple) else k) == id(world)]:
-      del cache[key]
+  _PHYSICS.pop(id(world), None)
+  for key in [k for k in _ACT if k[0] == id(world)]:
+    del _ACT[key]
   blob.release(world)
 
 
@@ -105,8 +105,8 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   states, first = fns['begin'](tasks)
   target, budget = tasks.target, np.asarray(tasks.budget)
   b = budget.shape[0]
+  host = jax.device_get(first)   # The start and goal, for blob and for the result.
   if name == 'blob':
-    host = jax.device_get(first)
     blob_act = blob.planner(world, config, host, np.asarray(target))
     # Its pokes go to the device as the jitted planners' do (one `advance` program).
     act = lambda t, states, frame: jax.tree_util.tree_map(jnp.asarray,
@@ -136,8 +136,6 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   images = np.stack(images + [final] * (rest + 1), 1)
   actions = np.stack(actions + [np.zeros_like(actions[0])] * rest, 1).astype(np.float32)
   executed = np.stack(executed + [np.zeros(b, bool)] * rest, 1)
-  host = jax.device_get({k: first[k] for k in ('pos', 'quat', 'goal_pos', 'goal_quat',
-                                                'goal_rgb')})
   return dict(images=images, actions=actions, executed=executed,
               num_pokes=executed.sum(1).astype(np.int32), start_pos=host['pos'],
               start_quat=host['quat'], final_pos=pos, final_quat=quat,
