@@ -17,6 +17,7 @@ from poke_jax.sim import batched
 from poke_jax.sim import probes
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
+from poke_jax.sim import worlds
 
 
 def mj_ray_agreement(world, qpos_batch, size):
@@ -46,7 +47,7 @@ def main():
   pools = range(world_lib.num_pools(config.sim))
   errors, moved, central, off, shift = [], [], [], [], []
   for pool in pools:
-    world = world_lib.PokeWorld(config.sim, config.render, pool)
+    world = worlds.make(config.sim, config.render, pool)
     fns = batched.jitted(world)
     slots = np.arange(b) % world.num_slots
     e, m = probes.central_pokes(world, fns, slots, rng)

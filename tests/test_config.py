@@ -5,7 +5,7 @@ import pytest
 from poke_jax.configs import default
 
 
-@pytest.mark.parametrize('variant', ['default', 'tiny', 'gpu'])
+@pytest.mark.parametrize('variant', ['default', 'tiny', 'gpu', 'sim2d', 'sim2d_cpu'])
 def test_variants(variant):
   config = default.get_config(variant)
   assert config.variant == variant

@@ -7,6 +7,11 @@ Variants:
     batch 256, bf16 compute.
   gpu: the default model trained at the paper's scale on one GPU: 100K pokes, batch 256,
     3,000 steps (about 10 passes over the training split), the best validation kept.
+  sim2d: the paper's 2-D study: a red rectangle on a plane poked by forces at a point
+    (`sim.world='plane'`), seen from above at 64 x 64, the default model; see
+    `poke_jax/experiments/sim_study.py`.
+  sim2d_cpu: the same study scaled to a 2-core CPU: 32 x 32 images, a narrower encoder,
+    1,500 steps of batch 64.
 """
 
 import ml_collections
@@ -15,7 +20,9 @@ import ml_collections
 def sim_config() -> ml_collections.ConfigDict:
   """The world: object pool, scene size, poke execution and rest detection."""
   return ml_collections.ConfigDict(dict(
-      assets_dir='',                # '' is the repository's assets/ folder.
+      world='arena',                # 'arena' (the finger, sim/world.py) or 'plane' (the 2-D
+                                    # study's forces at a point, sim/plane.py).
+      assets_dir='',                # '' is the world's folder: assets/ or assets/plane/.
       objects='train',              # 'train', 'novel', 'all' or comma-separated names.
       pool_size=4,                  # Objects per compiled world (see scene.object_pools).
       num_objects=3,                # Most objects standing in the arena per scene.
@@ -105,6 +112,8 @@ def model_config() -> ml_collections.ConfigDict:
 def train_config() -> ml_collections.ConfigDict:
   return ml_collections.ConfigDict(dict(
       data_dir='',                  # '' is WORKDIR/data (generated there if missing).
+      num_examples=0,               # Pairs of the train split trained on: its first N (the
+                                    # split is stored in hashed-key order); 0: all.
       batch_size=64,
       num_steps=800,                # The main job's 5 minutes of training on 2 CPU cores.
       learning_rate=1e-3,
@@ -157,6 +166,21 @@ def eval_config() -> ml_collections.ConfigDict:
       after_training=dict(suites=('near', 'far'), planners=('greedy', 'blob'),
                           num_episodes=0),
   ))
+
+
+def _gpu_training(config: ml_collections.ConfigDict) -> None:
+  """Data batches and training of the default model on one GPU (`gpu`, `sim2d`)."""
+  config.data.batch_size = 1024
+  config.train.batch_size = 256
+  config.train.eval_batch_size = 256
+  # On 100K pairs the validation loss is lowest after 1,000 to 2,000 steps of 256 and
+  # climbs after (experiments/results/poker_gpu.md); the best of the validations every
+  # 250 steps is kept (train.best_metric).
+  config.train.num_steps = 3000
+  config.train.warmup_steps = 200
+  config.train.log_every = 100
+  config.train.eval_every = 250
+  config.train.checkpoint_every = 500
 
 
 def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
@@ -220,18 +244,33 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.data.num_pokes = 100_000
   elif variant == 'gpu':
     config.data.num_pokes = 100_000
-    config.data.batch_size = 1024
-    config.train.batch_size = 256
-    config.train.eval_batch_size = 256
-    # On 100K pairs the validation loss is lowest after 1,000 to 2,000 steps of 256 and
-    # climbs after (experiments/results/poker_gpu.md); the best of the validations every
-    # 250 steps is kept (train.best_metric).
-    config.train.num_steps = 3000
-    config.train.warmup_steps = 200
-    config.train.log_every = 100
-    config.train.eval_every = 250
-    config.train.checkpoint_every = 500
+    _gpu_training(config)
+  elif variant in ('sim2d', 'sim2d_cpu'):
+    config.sim.world = 'plane'
+    config.sim.objects = 'train'          # The plane world's library: the rectangle.
+    config.sim.num_objects = config.sim.min_objects = 1
+    config.sim.push_steps = 10            # The force acts for 40 ms.
+    config.sim.poke_length = (0.02, 0.10)  # Above data.no_poke_distance; 8 mm a bin.
+    config.render.camera = 'top'
+    config.render.shadows = False
+    # 100,800 training pairs (5% of the episodes each for validation and test): the
+    # study's 10K, 20K and 100K are the first pairs of this one train split.
+    config.data.num_pokes = 112_000
+    _gpu_training(config)
+    config.eval.suites = ('far', 'near')
+    config.eval.planners = ('greedy', 'blob', 'random', 'oracle')
+    if variant == 'sim2d_cpu':          # The study in under 30 minutes on 2 CPU cores.
+      config.render.height = config.render.width = 32
+      config.model.encoder.features = (16, 32, 32, 32, 32)
+      config.model.inverse_hidden = config.model.forward_hidden = 256
+      config.data.batch_size = 512
+      config.train.batch_size = config.train.eval_batch_size = 64
+      config.train.num_steps = 1500
+      config.train.warmup_steps = 100
+      config.train.eval_every = 250
+      config.eval.num_episodes = 64
   else:
-    raise ValueError(f'unknown config variant {variant!r}: choose default, tiny, paper or gpu')
+    raise ValueError(f'unknown config variant {variant!r}: choose default, tiny, paper, gpu, '
+                     f'sim2d or sim2d_cpu')
   config.lock()
   return config

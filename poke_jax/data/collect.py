@@ -40,6 +40,7 @@ from poke_jax.sim import cpu_physics
 from poke_jax.sim import mjx_impl
 from poke_jax.sim import scene
 from poke_jax.sim import world as world_lib
+from poke_jax.sim import worlds
 
 BACKENDS = ('mjx', 'mujoco')
 
@@ -183,11 +184,11 @@ class Collector:
       raise ValueError(f'unknown physics backend {backend!r}: choose one of {BACKENDS}')
     self.config = config
     impl = mjx_impl.resolve_impl(config.data.mjx_impl) if backend == 'mjx' else 'jax'
-    self.world = world_lib.PokeWorld(config.sim, config.render, pool, impl)
+    self.world = worlds.make(config.sim, config.render, pool, impl)
     self.bins = labels.Bins.from_config(config)
     self.backend = (_MjxBackend(self.world) if backend == 'mjx'
                     else _CpuBackend(self.world, config.data.num_threads))
-    library = tuple(scene.object_library(config.sim.assets_dir or scene.ASSETS_DIR))
+    library = tuple(scene.object_library(scene.assets_path(config.sim)))
     self.library_ids = np.array([library.index(n) for n in self.world.object_names], np.int32)
     world = self.world
     h, w = config.render.height, config.render.width

@@ -30,7 +30,9 @@ from poke_jax.data import collect
 from poke_jax.data import tfds_compat
 from poke_jax.sim import mjx_impl
 from poke_jax.sim import render as render_lib
+from poke_jax.sim import scene
 from poke_jax.sim import world as world_lib
+from poke_jax.sim import worlds
 
 NAME = 'poke_dataset'
 tfds_compat.install()
@@ -89,17 +91,27 @@ def config_fingerprint(config) -> str:
   data['backend'] = resolve_backend(config)
   # MJX's kernels matter only to the mjx backend (and differ in float rounding alone).
   data['mjx_impl'] = mjx_impl.resolve_impl(config.data.mjx_impl) if data['backend'] == 'mjx' else None
-  return json.dumps(dict(seed=config.seed, sim=config.sim.to_dict(),
+  sim = config.sim.to_dict()
+  if sim.get('world') == 'arena':   # The arena's datasets keep the fingerprint they had.
+    del sim['world']
+  return json.dumps(dict(seed=config.seed, sim=sim,
                          render=config.render.to_dict(), data=data),
                     sort_keys=True, default=list)
 
 
 def resolve_backend(config) -> str:
+  """`data.backend`, with 'auto' resolved (see `collect.default_backend`), checked against
+  the backends that `sim.world` runs on."""
   backend = config.data.backend
+  kind = scene.world_kind(config.sim)
   if backend == 'auto':
-    return collect.default_backend()
+    backend = collect.default_backend()
+    return backend if backend in worlds.BACKENDS[kind] else worlds.BACKENDS[kind][0]
   if backend not in collect.BACKENDS:
     raise ValueError(f'unknown data.backend {backend!r}: choose auto, mjx or mujoco')
+  if backend not in worlds.BACKENDS[kind]:
+    raise ValueError(f'data.backend={backend!r} does not run sim.world={kind!r}: choose '
+                     f'{" or ".join(worlds.BACKENDS[kind])}')
   return backend
 
 

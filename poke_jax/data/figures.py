@@ -12,8 +12,8 @@ from poke_jax.sim import world as world_lib
 
 def camera(config) -> render_lib.Renderer:
   """The dataset's camera (no physics compiled), to project pokes into its images."""
-  names = scene.resolve_objects(config.sim.objects, config.sim.assets_dir or scene.ASSETS_DIR)
-  model = scene.build_model(names[:1], config.sim.assets_dir or scene.ASSETS_DIR)
+  names = scene.resolve_objects(config.sim.objects, scene.assets_path(config.sim))
+  model = scene.build_model(names[:1], scene.assets_path(config.sim))
   return render_lib.Renderer(model, config.render.camera, config.render.height,
                              config.render.width)
 

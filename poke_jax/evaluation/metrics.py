@@ -6,6 +6,8 @@ pose_error_deg: angle between the object's major axes in the final and goal stat
   footprints without a long axis (squares; for round objects the figure means little).
 num_pokes: pokes executed. success: final distance below `eval.success_distance`.
 stopped: the planner stopped by itself, before its poke budget ran out.
+distance_curve (per episode, not summarized): the target's distance to its goal before
+  each poke and at the end, [max_pokes + 1] (the paper's Figure 5c plots its mean).
 
 Relative errors are heavy-tailed (an object pushed away from a near goal can end several
 times as far as it began), so every summary gives the median beside the mean, each with
@@ -46,7 +48,9 @@ def episode_metrics(traj: dict, long_axis: np.ndarray, success_distance: float) 
               pose_error_deg=pose, num_pokes=pokes,
               success_rate=(final < success_distance).astype(np.float64),
               stopped=(pokes < budget).astype(np.float64),
-              final_distance=final, initial_distance=initial)
+              final_distance=final, initial_distance=initial,
+              **({} if 'positions' not in traj else dict(distance_curve=np.linalg.norm(
+                  traj['positions'][..., :2] - goal[:, None], axis=-1))))
 
 
 def bootstrap_ci(values: np.ndarray, statistic=np.mean, samples: int = BOOTSTRAP_SAMPLES,

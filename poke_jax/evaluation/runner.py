@@ -32,6 +32,7 @@ from poke_jax.planning import planners as planners_lib
 from poke_jax.planning import tasks as tasks_lib
 from poke_jax.sim import geometry
 from poke_jax.sim import world as world_lib
+from poke_jax.sim import worlds
 
 _WORLDS: dict = {}
 
@@ -41,7 +42,7 @@ def suite_world(config, suite: str, pool: int = 0) -> world_lib.PokeWorld:
   sim = tasks_lib.suite_sim_config(config.sim, suite)
   key = (sim.to_json(), config.render.to_json(), pool)
   if key not in _WORLDS:
-    _WORLDS[key] = world_lib.PokeWorld(sim, config.render, pool)
+    _WORLDS[key] = worlds.make(sim, config.render, pool)
   return _WORLDS[key]
 
 
@@ -125,7 +126,8 @@ def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.P
 
   Returns {suite: {planner: summary}}, each summary `metrics.summarize`'s (means and
   medians with bootstrap intervals, per-object breakdown) plus the per-episode values
-  (`episodes`: each metric's list and the target objects), so that runs can be pooled.
+  (`episodes`: each metric's list, the distance curves and the target objects), so that
+  runs can be pooled.
   """
   return evaluate_models(config, {None: params}, out_dir, suites, planners, num_episodes,
                          verbose, release)
@@ -198,7 +200,8 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
       per_episode = metrics_lib.episode_metrics(traj, long_axis, ev.success_distance)
       summary = metrics_lib.summarize(per_episode, objects)
       summary['episodes'] = dict(object=objects.tolist(), **{
-          k: np.asarray(per_episode[k]).tolist() for k in metrics_lib.METRICS})
+          k: np.asarray(per_episode[k]).tolist()
+          for k in metrics_lib.METRICS + ('distance_curve',)})
       results[suite][planner] = summary
       trajectories[suite, planner] = (suite_parts[0][0], traj)
       if verbose:

@@ -28,6 +28,7 @@ from absl import flags
 from poke_jax.experiments import cli
 from poke_jax.sim import batched
 from poke_jax.sim import world as world_lib
+from poke_jax.sim import worlds
 
 BENCHMARKS = ('world', 'data', 'write', 'train', 'eval')
 
@@ -50,7 +51,7 @@ def _timed(fn, *args):
 
 def benchmark_world(config, batch: int, repeats: int, pool: int = 0) -> dict[str, float]:
   """Times reset, poke and render for `batch` worlds; returns the measured rates."""
-  world = world_lib.PokeWorld(config.sim, config.render, pool)
+  world = worlds.make(config.sim, config.render, pool)
   fns = batched.jitted(world)
   reset, poke, render = fns['reset'], fns['poke'], fns['render']
   keys = jax.random.split(jax.random.key(config.seed), batch)

@@ -5,7 +5,8 @@ the rendered segmentation, as the paper's blob model is given the object); each 
 `cv2.matchTemplate` (normalized squared difference) finds it in the current and goal
 images, the two image positions are lifted to the table plane at the object's height, and
 the poke starts behind the object and runs along the difference vector, its length set
-by the distance plus the object's size (capped by the poke-length range). It stops within
+by the distance plus the object's size (capped by the poke-length range); in a world poked
+by forces (the plane) it pokes the template's centre along that vector instead. It stops within
 `eval.blob_stop` metres or after `eval.max_pokes`. It plans on the host, between the
 physics programs that every planner's episodes share (`episodes.run`); the pixel -> table
 lifting and the push are two small jit(vmap) programs compiled once per world.
@@ -57,8 +58,7 @@ def _programs(world: world_lib.PokeWorld, poke_length: tuple[float, float]) -> d
   def push(pixel, goal_pixel, z, size):
     xy, goal = lift(pixel, z), lift(goal_pixel, z)
     # The template's size stands for both the bounding and the footprint radius.
-    action = planners.push_toward(xy, goal, size, size, poke_length,
-                                  finger_radius=world.finger_radius)[0]
+    action = planners.aimed_push(world, xy, goal, size, size, poke_length)[0]
     return action, jnp.linalg.norm(goal - xy)
 
   def object_size(pixel, corner, z):

@@ -97,7 +97,8 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   images [B, max_pokes + 1, H, W, 3] (before each step, then the final image), actions
   [B, max_pokes, 4], executed [B, max_pokes], num_pokes [B], the target's poses at the
   start (`start_pos`, `start_quat`), the end (`final_*`) and the goal (`goal_*`), the
-  goal images and the tasks' poke budgets. Steps after every episode has ended repeat
+  goal images and the tasks' poke budgets, and the target's positions [B, max_pokes + 1, 3]
+  before each step and at the end. Steps after every episode has ended repeat
   the final image with no poke executed. `seed` draws the planners' keys (one per
   episode and step)."""
   max_pokes = config.eval.max_pokes
@@ -118,10 +119,11 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
     act = lambda t, states, frame: fn(params, states, frame, first['goal_rgb'], target,
                                       first['goal_pos'], keys[:, t], which)
   frame, pos, quat = first['frame'], first['pos'], first['quat']
-  images, actions, executed = [], [], []
+  images, actions, executed, positions = [], [], [], []
   done = np.zeros(b, bool)
   for t in range(max_pokes):
     images.append(frame.rgb)
+    positions.append(pos)
     action, stop = act(t, states, frame)
     done = done | np.asarray(stop) | (t >= budget)
     actions.append(action)
@@ -130,13 +132,15 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
       break
     states, step = fns['advance'](states, action, jnp.asarray(done), target)
     frame, pos, quat = step['frame'], step['pos'], step['quat']
-  images, actions, pos, quat = jax.device_get((images, actions, pos, quat))
+  images, actions, pos, quat, positions = jax.device_get((images, actions, pos, quat,
+                                                          positions))
   rest = max_pokes - len(images)
   final = np.asarray(jax.device_get(frame.rgb))
   images = np.stack(images + [final] * (rest + 1), 1)
   actions = np.stack(actions + [np.zeros_like(actions[0])] * rest, 1).astype(np.float32)
   executed = np.stack(executed + [np.zeros(b, bool)] * rest, 1)
-  return dict(images=images, actions=actions, executed=executed,
+  positions = np.stack(positions + [pos] * (rest + 1), 1)
+  return dict(images=images, actions=actions, executed=executed, positions=positions,
               num_pokes=executed.sum(1).astype(np.int32), start_pos=host['pos'],
               start_quat=host['quat'], final_pos=pos, final_quat=quat,
               goal_pos=host['goal_pos'], goal_quat=host['goal_quat'],

@@ -12,7 +12,8 @@ with `action` a poke [x, y, theta, length] and `params` the model's parameters (
                   forward model's error exceeds a near goal's feature distance.)
   random:         a random poke on the object (a floor); never stops.
   oracle:         a push computed from the ground-truth poses (a ceiling); stops within
-                  `eval.oracle_stop` of the goal.
+                  `eval.oracle_stop` of the goal. In a world poked by forces (the plane),
+                  a poke at the centre of mass along the goal direction.
 The blob baseline is host-side, in `poke_jax.planning.blob`.
 """
 
@@ -99,6 +100,29 @@ def push_toward(xy: jax.Array, goal_xy: jax.Array, radius: jax.Array, contact: j
   return action, k * lo ** 2 > 2.0 * dist
 
 
+def push_at_centre(xy: jax.Array, goal_xy: jax.Array, poke_length: tuple[float, float],
+                   gain: float = 0.8) -> tuple[jax.Array, jax.Array]:
+  """`push_toward` for worlds poked by a force at a point (`PokeWorld.POKE == 'force'`):
+  a poke at the object's centre towards `goal_xy` whose length, which is how far such a
+  poke moves it, is `gain` of the distance within `poke_length`; and whether even the
+  shortest poke would overshoot by more than the object is now off."""
+  lo, hi = poke_length
+  delta = goal_xy - xy
+  dist = jnp.linalg.norm(delta)
+  theta = jnp.arctan2(delta[1], delta[0])
+  length = jnp.clip(gain * dist, lo, hi)
+  return jnp.concatenate([xy, jnp.stack([theta, length])]), lo > 2.0 * dist
+
+
+def aimed_push(world: world_lib.PokeWorld, xy, goal_xy, radius, contact, poke_length):
+  """A poke that sends the object at `xy` towards `goal_xy` in `world`, by its kind of
+  poke: `push_toward` for the finger, `push_at_centre` for a force at a point."""
+  if world.POKE == 'force':
+    return push_at_centre(xy, goal_xy, poke_length)
+  return push_toward(xy, goal_xy, radius, contact, poke_length,
+                     finger_radius=world.finger_radius)
+
+
 def make_planner(name: str, world: world_lib.PokeWorld,
                  config: ml_collections.ConfigDict) -> Planner:
   """The jittable planner `name` (one of `JITTED`) for `world`."""
@@ -107,9 +131,10 @@ def make_planner(name: str, world: world_lib.PokeWorld,
   model = networks.make_model(config)
   bins = labels.Bins.from_config(config)
   lo, hi = (float(v) for v in config.sim.poke_length)
-  outline = jnp.asarray(geometry.footprint_outline(world), jnp.float32)
   finger = world.finger_radius
-  decel = jnp.asarray(geometry.slide_on_decel(world), jnp.float32)
+  if world.POKE == 'finger':
+    outline = jnp.asarray(geometry.footprint_outline(world), jnp.float32)
+    decel = jnp.asarray(geometry.slide_on_decel(world), jnp.float32)
   push_time = config.sim.push_steps * float(world.mj_model.opt.timestep)
   apply = lambda params, method, *args: model.apply({'params': params}, *args, method=method)
 
@@ -163,6 +188,9 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     del params, key
     pos, quat = world.object_pose(obs.state)
     xy, goal = pos[obs.target, :2], obs.goal_pos[:2]
+    if world.POKE == 'force':
+      action, overshoots = push_at_centre(xy, goal, (lo, hi), config.eval.oracle_gain)
+      return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots
     # Where the finger, pushing along u through the centre of mass, first touches it.
     u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
     yaw = world_lib.yaw_from_quat(quat[obs.target])

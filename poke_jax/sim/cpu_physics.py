@@ -37,6 +37,9 @@ class CpuPhysics:
   """Batched `place`, `reset` and `poke` of a `PokeWorld` on MuJoCo C."""
 
   def __init__(self, world: world_lib.PokeWorld, num_threads: int | None = None):
+    if world.POKE != 'finger':
+      raise ValueError(f'the C engine runs the arena and its finger; {type(world).__name__} '
+                       f'runs on MJX (data.backend=mjx)')
     self.world = world
     self.config = world.config
     m = self.model = world.mj_model

@@ -17,6 +17,7 @@ from poke_jax import viz
 from poke_jax.sim import batched
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
+from poke_jax.sim import worlds
 
 OVERVIEW_GROUPS = (0, 1, 2, 4)  # World, objects, robot scenery, finger.
 
@@ -72,7 +73,7 @@ def overview_image(world: world_lib.PokeWorld, state: world_lib.State, height: i
 def write_world_pictures(config: ml_collections.ConfigDict, workdir: pathlib.Path,
                          world: world_lib.PokeWorld | None = None) -> list[pathlib.Path]:
   """Writes `world_pokes.png` (before/after grid) and `world_overview.png` to `workdir`."""
-  world = world or world_lib.PokeWorld(config.sim, config.render)
+  world = world or worlds.make(config.sim, config.render)
   frames, acts, states = poke_rollout(world, jax.random.key(config.seed),
                                       config.demo.num_worlds, config.demo.num_pokes)
   scale = max(1, 256 // config.render.height)

@@ -4,6 +4,10 @@ A compiled scene holds every object of its pool in its own slot (a free body nam
 `obj{i}/{name}`). `reset` decides per world which of them stand in the arena; the others
 are parked, floating far above the camera, so that one compiled MJX model serves scenes of
 1 to `num_objects` objects with different objects in every world of a batch.
+
+Each world (`sim.world`) has its own assets folder: `assets/` for the arena, `assets/plane/`
+for the 2-D study's plane, whose objects carry their own planar joints and stand at the
+origin of their slot instead of a free joint and a parking spot.
 """
 
 from __future__ import annotations
@@ -18,6 +22,8 @@ import numpy as np
 
 ASSETS_DIR = pathlib.Path(__file__).resolve().parents[2] / 'assets'
 ARENA_FILE = 'arena.xml'
+# The assets folder of each world kind (`sim.world`), where `sim.assets_dir` is ''.
+WORLD_ASSETS = {'arena': ASSETS_DIR, 'plane': ASSETS_DIR / 'plane'}
 OBJECT_GROUP = 1
 OBJECT_CONTYPE, OBJECT_CONAFFINITY = 1, 3
 # Parked objects float at (0, 0, PARK_Z0 + i * PARK_DZ): above the camera, inside the
@@ -31,6 +37,19 @@ class ObjectInfo:
   split: str  # 'train' or 'novel'.
   description: str
   path: pathlib.Path
+
+
+def world_kind(sim) -> str:
+  """`sim.world` ('arena' where a stored config predates the field), checked."""
+  kind = sim.get('world', 'arena')
+  if kind not in WORLD_ASSETS:
+    raise ValueError(f'unknown sim.world {kind!r}: choose one of {", ".join(WORLD_ASSETS)}')
+  return kind
+
+
+def assets_path(sim) -> pathlib.Path:
+  """The assets folder of a sim config: `sim.assets_dir`, or its world's folder."""
+  return pathlib.Path(sim.assets_dir) if sim.assets_dir else WORLD_ASSETS[world_kind(sim)]
 
 
 def object_library(assets_dir: str | pathlib.Path = ASSETS_DIR) -> dict[str, ObjectInfo]:
@@ -107,7 +126,8 @@ def build_model(objects: Sequence[str], assets_dir: str | pathlib.Path = ASSETS_
     max_geom_pairs: MJX broad-phase cap per collision-function group (-1: no cap).
 
   Returns:
-    The compiled model; objects start parked.
+    The compiled model; objects start parked. An object whose body carries joints of its
+    own (the plane world's) keeps them and starts at its slot's origin instead.
   """
   assets_dir = pathlib.Path(assets_dir)
   library = object_library(assets_dir)
@@ -115,9 +135,11 @@ def build_model(objects: Sequence[str], assets_dir: str | pathlib.Path = ASSETS_
   spec = _load_spec(assets_dir / ARENA_FILE)
   for slot, name in enumerate(objects):
     child = _load_spec(library[name].path)
-    frame = spec.worldbody.add_frame(pos=park_position(slot))
+    own_joints = bool(child.body(name).joints)
+    frame = spec.worldbody.add_frame(pos=np.zeros(3) if own_joints else park_position(slot))
     body = frame.attach_body(child.body(name), f'obj{slot}/', '')
-    body.add_freejoint(name=f'obj{slot}/joint')
+    if not own_joints:
+      body.add_freejoint(name=f'obj{slot}/joint')
     for geom in body.geoms:
       geom.group = OBJECT_GROUP
       geom.contype, geom.conaffinity = OBJECT_CONTYPE, OBJECT_CONAFFINITY

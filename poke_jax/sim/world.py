@@ -94,12 +94,14 @@ def yaw_from_quat(quat: jax.Array) -> jax.Array:
 
 def num_pools(sim: ml_collections.ConfigDict) -> int:
   """How many object pools (compiled worlds) `sim.objects` splits into."""
-  names = scene.resolve_objects(sim.objects, sim.assets_dir or scene.ASSETS_DIR)
+  names = scene.resolve_objects(sim.objects, scene.assets_path(sim))
   return len(scene.object_pools(names, sim.pool_size))
 
 
 class PokeWorld:
   """A compiled arena with a pool of objects, and the pure functions that act on it."""
+
+  POKE = 'finger'   # How a poke acts: the finger's stroke ('force': `plane.PlaneWorld`).
 
   def __init__(self, sim: ml_collections.ConfigDict, render: ml_collections.ConfigDict,
                pool: int = 0, impl: str = 'jax'):
@@ -114,7 +116,7 @@ class PokeWorld:
     self.config = sim
     self.impl = impl
     pools = scene.object_pools(
-        scene.resolve_objects(sim.objects, sim.assets_dir or scene.ASSETS_DIR), sim.pool_size)
+        scene.resolve_objects(sim.objects, scene.assets_path(sim)), sim.pool_size)
     if not 0 <= pool < len(pools):
       raise ValueError(f'object pool {pool} does not exist: {sim.objects!r} with pool_size='
                        f'{sim.pool_size} has pools 0..{len(pools) - 1}')
@@ -127,17 +129,12 @@ class PokeWorld:
     if sim.num_objects > self.num_slots:
       raise ValueError(f'sim.num_objects={sim.num_objects} exceeds the {self.num_slots} '
                        f'objects of pool {pool} ({", ".join(self.object_names)})')
-    self.mj_model = scene.build_model(self.object_names, sim.assets_dir or scene.ASSETS_DIR,
+    self.mj_model = scene.build_model(self.object_names, scene.assets_path(sim),
                                       sim.max_geom_pairs)
     m = self.mj_model
     self.mjx_model = mjx_impl.put_model(m, impl)
     self.body_ids = np.array([m.body(f'obj{i}/{n}').id for i, n in enumerate(self.object_names)])
-    joints = [m.joint(f'obj{i}/joint').id for i in range(self.num_slots)]
-    self.qpos_adr = m.jnt_qposadr[joints]
-    self.dof_adr = m.jnt_dofadr[joints]
-    self.finger_qpos = m.jnt_qposadr[[m.joint(f'finger_{a}').id for a in 'xyz']]
-    self.finger_dof = m.jnt_dofadr[[m.joint(f'finger_{a}').id for a in 'xyz']]
-    self.finger_radius = float(m.geom_size[m.geom('finger_tip').id][0])   # The capsule's.
+    self._bind_joints(m)
     self.object_mass = m.body_subtreemass[self.body_ids].astype(np.float32)
     # The centre of mass in the body frame: object positions are these points, which a
     # rolling ball's body origin (on its surface) is not.
@@ -159,6 +156,15 @@ class PokeWorld:
     # Without the finger (group 4): for images at rest, where it is parked out of view.
     self.scene_renderer = make_renderer((0, 1))
     self.randomization = render_lib.RandomizationConfig(**render.randomization.to_dict())
+
+  def _bind_joints(self, m) -> None:
+    """Addresses of the objects' free joints and of the finger's joints in model `m`."""
+    joints = [m.joint(f'obj{i}/joint').id for i in range(self.num_slots)]
+    self.qpos_adr = m.jnt_qposadr[joints]
+    self.dof_adr = m.jnt_dofadr[joints]
+    self.finger_qpos = m.jnt_qposadr[[m.joint(f'finger_{a}').id for a in 'xyz']]
+    self.finger_dof = m.jnt_dofadr[[m.joint(f'finger_{a}').id for a in 'xyz']]
+    self.finger_radius = float(m.geom_size[m.geom('finger_tip').id][0])   # The capsule's.
 
   # ---- state helpers -------------------------------------------------------------------
 

@@ -42,6 +42,33 @@ def batch_indices(seed: int, step: int, batch_size: int, size: int) -> np.ndarra
   return np.asarray(out, np.int64)
 
 
+class Head:
+  """The first `size` examples of a random-access source (`train.num_examples`), with the
+  source's other attributes (its `dataset_info`) passed through."""
+
+  def __init__(self, source, size: int):
+    if not 0 < size <= len(source):
+      raise ValueError(f'train.num_examples={size}: the train split has {len(source)} pairs')
+    self.source, self.size = source, size
+
+  def __len__(self) -> int:
+    return self.size
+
+  def _check(self, i: int) -> int:
+    if not -self.size <= i < self.size:
+      raise IndexError(f'index {i} outside the first {self.size} examples')
+    return i % self.size
+
+  def __getitem__(self, i):
+    return self.source[self._check(int(i))]
+
+  def __getitems__(self, indices):
+    return self.source.__getitems__([self._check(int(i)) for i in indices])
+
+  def __getattr__(self, name):
+    return getattr(self.source, name)
+
+
 def read(source, indices) -> dict[str, np.ndarray]:
   """Stacks the training features of `indices` of a TFDS data source."""
   examples = source.__getitems__(list(map(int, indices)))

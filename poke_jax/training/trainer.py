@@ -158,6 +158,8 @@ def validate(config, num_devices: int) -> None:
   for name in ('num_steps', 'log_every', 'eval_every', 'checkpoint_every', 'keep_checkpoints'):
     if t[name] <= 0:
       raise ValueError(f'train.{name}={t[name]} must be positive')
+  if t.get('num_examples', 0) < 0:
+    raise ValueError(f'train.num_examples={t.num_examples} must be 0 (all) or positive')
   if t.data_on_device not in ('auto', 'device', 'host'):
     raise ValueError(f'unknown train.data_on_device {t.data_on_device!r}: choose auto, '
                      f'device or host')
@@ -253,6 +255,8 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   data_dir = ensure_dataset(config, workdir)
   sources = dataset.load(data_dir)
   train_source, val_source = sources['train'], sources['validation']
+  if t.get('num_examples', 0):
+    train_source = input_pipeline.Head(train_source, t.num_examples)
   _check_dataset(config, train_source)
 
   mesh = Mesh(np.asarray(devices), ('data',))
