@@ -17,9 +17,9 @@ claim in the plane world (`sim.world='plane'`, the `sim2d` and `sim2d_cpu` varia
    goal before each poke and at the end), WORKDIR/study.md (the tables and the verdict on
    the claim) and WORKDIR/distance_to_goal.png (the figure: mean distance against pokes).
 
-Intervals are percentile bootstrap 95% intervals over seeds and tasks (`two_level_ci`:
-seeds resampled, then tasks, both with replacement), so that they hold both the spread
-between training seeds and that between tasks.
+Intervals are percentile bootstrap 95% intervals over seeds and tasks
+(`studies.two_level_ci`: seeds resampled, then tasks, both with replacement), so that they
+hold both the spread between training seeds and that between tasks.
 """
 
 from __future__ import annotations
@@ -33,59 +33,27 @@ import jax
 import ml_collections
 import numpy as np
 
+from poke_jax import studies
 from poke_jax import viz
 from poke_jax.evaluation import checkpoints
-from poke_jax.evaluation import metrics
 from poke_jax.evaluation import runner
 from poke_jax.sim import scene
 from poke_jax.training import trainer
 
-MODELS = {'joint': 0.1, 'inverse': 0.0}   # lambda, the forward term's weight.
 BASELINES = ('blob', 'random', 'oracle')
 SUMMARY_FILE = 'study.json'
+MODELS = studies.MODELS
 
 
 def run_name(model: str, size: int, seed: int) -> str:
   return f'{model}_{size}_s{seed}'
 
 
-def two_level_ci(values: np.ndarray, samples: int = metrics.BOOTSTRAP_SAMPLES,
-                 seed: int = 0) -> tuple[float, float]:
-  """Percentile bootstrap 95% interval of the mean of `values` [S seeds, T tasks]: each
-  resample draws S seeds with replacement, then T tasks with replacement (the same tasks
-  for every drawn seed, as every seed ran the same tasks)."""
-  values = np.asarray(values, np.float64)
-  s, t = values.shape
-  if s * t < 2:
-    return float('nan'), float('nan')
-  rng = np.random.default_rng(seed)
-  seeds = rng.integers(0, s, (samples, s))
-  tasks = rng.integers(0, t, (samples, t))
-  means = values[seeds[:, :, None], tasks[:, None, :]].mean(axis=(1, 2))
-  lo, hi = np.percentile(means, [2.5, 97.5])
-  return float(lo), float(hi)
-
-
-def describe(values: np.ndarray) -> dict:
-  """Mean with its `two_level_ci` and the median of `values` [S, T]."""
-  values = np.asarray(values, np.float64)
-  return dict(mean=float(values.mean()), mean_ci=two_level_ci(values),
-              median=float(np.median(values)))
-
-
-def verdict(diff_ci: tuple[float, float], size: int, small_sizes: Sequence[int]) -> str:
-  """The paper's claim at `size` against the interval of inverse minus joint final
-  distance: the joint model closer at the small sizes, the two at par at the others."""
-  lo, hi = diff_ci
-  if size in small_sizes:
-    if lo > 0:
-      return 'held: the joint model ends closer'
-    if hi < 0:
-      return 'did not hold: the inverse model ends closer'
-    return 'inconclusive: the interval includes no difference'
-  if lo <= 0 <= hi:
-    return 'consistent with parity: the interval includes no difference'
-  return f'did not hold: the {"joint" if lo > 0 else "inverse"} model ends closer'
+def verdict(joint: np.ndarray, inverse: np.ndarray, size: int,
+            small_sizes: Sequence[int]) -> dict:
+  """The paper's claim at `size` from the joint and inverse final distances [S, T]: the
+  joint model closer at `small_sizes`, the two at par at the others (`studies.compare`)."""
+  return studies.compare(joint, inverse, 'lower' if size in small_sizes else 'parity')
 
 
 def _check(config, sizes: Sequence[int], seeds: Sequence[int]) -> None:
@@ -106,20 +74,10 @@ def _check(config, sizes: Sequence[int], seeds: Sequence[int]) -> None:
 def train_runs(config, workdir: pathlib.Path, sizes: Sequence[int],
                seeds: Sequence[int]) -> dict:
   """Trains (or resumes) every run; returns {run name: its training summary}."""
-  out = {}
-  for size in sizes:
-    for model, fwd_weight in MODELS.items():
-      for seed in seeds:
-        run = ml_collections.ConfigDict(config.to_dict())
-        run.seed = seed
-        run.model.fwd_weight = fwd_weight
-        run.train.num_examples = size
-        run.train.data_dir = str(workdir / 'data')
-        run.eval.after_training.num_episodes = 0
-        name = run_name(model, size, seed)
-        print(f'sim_study: training {name}', flush=True)
-        out[name] = trainer.train_and_evaluate(run, workdir / 'runs' / name)
-  return out
+  return studies.train_runs(config, workdir, {
+      run_name(model, size, seed): {'seed': seed, 'model.fwd_weight': fwd_weight,
+                                    'train.num_examples': size}
+      for size in sizes for model, fwd_weight in MODELS.items() for seed in seeds})
 
 
 def summarize(results: dict, suite: str, sizes: Sequence[int], seeds: Sequence[int],
@@ -140,20 +98,19 @@ def summarize(results: dict, suite: str, sizes: Sequence[int], seeds: Sequence[i
       stopped = np.array([episodes(l)['stopped'] for l in labels])
       finals[model] = final
       curves[f'{model} {size}'] = curve.mean(axis=(0, 1)).tolist()
-      table.append(dict(model=model, size=size, final_distance_cm=describe(final),
-                        relative_location_error=describe(rel),
+      table.append(dict(model=model, size=size, final_distance_cm=studies.describe(final),
+                        relative_location_error=studies.describe(rel),
                         per_seed_final_cm=final.mean(1).tolist(),
                         stopped=float(stopped.mean())))
-    diff = finals['inverse'] - finals['joint']
-    ci = two_level_ci(diff)
-    comparisons.append(dict(size=size, inverse_minus_joint_cm=float(diff.mean()),
-                            ci=ci, verdict=verdict(ci, size, small_sizes)))
+    c = verdict(finals['joint'], finals['inverse'], size, small_sizes)
+    comparisons.append(dict(size=size, inverse_minus_joint_cm=c['difference'], ci=c['ci'],
+                            verdict=c['verdict']))
   base = {}
   for name in baselines:
     e = episodes(name)
     final = np.array([[c[-1] for c in e['distance_curve']]]) * 100
-    base[name] = dict(final_distance_cm=describe(final),
-                      relative_location_error=describe(np.array([e['relative_location_error']])),
+    base[name] = dict(final_distance_cm=studies.describe(final),
+                      relative_location_error=studies.describe(e['relative_location_error']),
                       curve=(np.array(e['distance_curve']) * 100).mean(0).tolist())
   return dict(table=table, comparisons=comparisons, curves=curves, baselines=base)
 

@@ -6,6 +6,8 @@ import shutil
 import subprocess
 import sys
 
+import pytest
+
 from conftest import ROOT
 from conftest import run_entry_point
 
@@ -65,3 +67,27 @@ def test_evaluate_without_a_run_names_the_workdir(tmp_path):
   assert out.returncode == 1
   lines = out.stderr.strip().splitlines()
   assert lines[-1].startswith('error: ') and str(tmp_path) in lines[-1] and 'config.json' in lines[-1]
+
+
+def test_paper_figures_name_missing_or_unusable_results(tmp_path):
+  out = run_entry_point('paper_figures', f'--workdir={tmp_path}', f'--metrics={tmp_path}/no.json')
+  assert out.returncode == 1 and 'no evaluation results at' in out.stderr.strip().splitlines()[-1]
+  other = tmp_path / 'other.json'
+  other.write_text(json.dumps({'near': {}}))
+  out = run_entry_point('paper_figures', f'--workdir={tmp_path}', f'--metrics={other}')
+  assert out.returncode == 1 and 'hold none of the suites' in out.stderr.strip().splitlines()[-1]
+  out = run_entry_point('paper_figures', f'--workdir={tmp_path}', '--seeds=0,one')
+  assert out.returncode == 1 and '--seeds=0,one' in out.stderr.strip().splitlines()[-1]
+  assert sorted(p.name for p in tmp_path.iterdir()) == ['other.json']
+
+
+@pytest.mark.slow
+def test_paper_figures_train_both_models_per_seed_and_report(tmp_path):
+  out = _run('poke_jax.experiments.paper_figures', TINY, f'--workdir={tmp_path}',
+             '--config.data.backend=mujoco', '--seeds=0,1', '--suites=far,single',
+             '--planners=greedy', '--episodes=2')
+  assert out.returncode == 0, out.stderr[-3000:]
+  report = json.loads((tmp_path / 'paper_figures.json').read_text())
+  assert sorted(report['validation']) == ['inverse_s0', 'inverse_s1', 'joint_s0', 'joint_s1']
+  assert list(report['report']['far']['columns']) == ['blob', 'greedy joint', 'greedy inverse']
+  assert (tmp_path / 'fig5a.png').is_file() and (tmp_path / 'fig5b.png').is_file()

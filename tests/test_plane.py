@@ -8,6 +8,7 @@ import pytest
 
 from conftest import run_entry_point
 from poke_jax import sim_study
+from poke_jax import studies
 from poke_jax.configs import default
 from poke_jax.data import dataset
 from poke_jax.sim import batched
@@ -31,18 +32,21 @@ def test_a_force_at_the_centre_moves_the_rectangle_its_length_off_centre_turns_i
     plane_world):
   config, world, fns = plane_world
   assert isinstance(world, plane.PlaneWorld) and world.POKE == 'force'
-  xy = jnp.array([[[0.0, 0.0]], [[0.1, -0.05]], [[-0.1, 0.1]]])
-  yaw = jnp.array([[0.0], [0.5], [-1.0]])
-  state = fns['place'](jnp.ones((3, 1), bool), xy, yaw)
+  xy = jnp.array([[[0.0, 0.0]], [[0.1, -0.05]], [[-0.1, 0.1]], [[0.05, 0.1]]])
+  yaw = jnp.array([[0.0], [0.5], [-1.0], [0.0]])
+  state = fns['place'](jnp.ones((4, 1), bool), xy, yaw)
   pos, quat = (np.asarray(a)[:, 0] for a in fns['pose'](state))
   np.testing.assert_allclose(pos[:, :2], xy[:, 0], atol=1e-6)   # Nothing moves it at rest.
   np.testing.assert_allclose(_yaw(quat), yaw[:, 0], atol=1e-6)
   # 0: at the centre, along 0.3 rad; 1: 3 cm out along its long axis, pushed across it
-  # (+90 deg from the axis: a positive torque); 2: 20 cm beside the rectangle.
+  # (+90 deg from the axis: a positive torque); 2: 20 cm beside the rectangle; 3: 1.5 cm
+  # beside its long side (within sim.poke_reach), pushing towards it.
+  assert config.sim.poke_reach == 0.02
   along = np.array([np.cos(0.5), np.sin(0.5)])
   pokes = jnp.array([[0.0, 0.0, 0.3, 0.05],
                      [*(xy[1, 0] + 0.03 * along), 0.5 + np.pi / 2, 0.04],
-                     [-0.1, 0.3, 0.0, 0.08]])
+                     [-0.1, 0.3, 0.0, 0.08],
+                     [0.05, 0.1 + 0.025 + 0.015, -np.pi / 2, 0.03]])
   after = fns['poke'](state, pokes)
   pos2, quat2 = (np.asarray(a)[:, 0] for a in fns['pose'](after))
   moved = pos2[:, :2] - pos[:, :2]
@@ -56,12 +60,15 @@ def test_a_force_at_the_centre_moves_the_rectangle_its_length_off_centre_turns_i
   impulse = 0.04 * world.slide_damping[0]
   expected_turn = 0.03 * impulse / world.mj_model.dof_damping[world.dof_adr[0] + 2]
   assert turned[1] == pytest.approx(expected_turn, rel=0.05)
-  # A poke beside every object does nothing.
+  # A poke beside every object does nothing; one within reach pushes at the nearest
+  # point of the outline (here the middle of the side: no turn).
   np.testing.assert_array_equal(moved[2], 0.0)
   assert turned[2] == 0.0
+  np.testing.assert_allclose(moved[3], [0.0, -0.03], atol=1e-3)
+  assert abs(turned[3]) < 1e-4
   steps = np.asarray(after.num_steps)
   assert steps[2] == config.sim.push_steps + config.sim.min_settle_steps
-  assert (steps[:2] < config.sim.push_steps + config.sim.settle_steps).all()  # It came to rest.
+  assert (steps[[0, 1, 3]] < config.sim.push_steps + config.sim.settle_steps).all()  # At rest.
 
 
 def test_the_plane_dataset_labels_pokes_as_the_arena_does(tmp_path):
@@ -106,24 +113,31 @@ def test_the_plane_world_refuses_the_c_engine_and_scenes_it_cannot_stand():
     worlds.make(config.sim, config.render)
 
 
-def test_two_level_intervals_cover_seeds_and_tasks():
+def test_two_level_intervals_cover_seeds_and_tasks_and_state_the_claim():
   constant = np.full((3, 20), 2.5)
-  assert sim_study.two_level_ci(constant) == pytest.approx((2.5, 2.5))
+  assert studies.two_level_ci(constant) == pytest.approx((2.5, 2.5))
   rng = np.random.default_rng(0)
   tasks = rng.normal(0, 1, 40)
   # Seeds that differ by an offset: the interval over seeds and tasks is wider than the
   # one over tasks alone, and holds the mean.
   values = np.stack([tasks + offset for offset in (-1.0, 0.0, 1.0)])
-  lo, hi = sim_study.two_level_ci(values)
-  lo1, hi1 = sim_study.two_level_ci(values[1:2])
+  lo, hi = studies.two_level_ci(values)
+  lo1, hi1 = studies.two_level_ci(values[1:2])
   assert lo < values.mean() < hi
   assert hi - lo > hi1 - lo1
-  small = (10_000, 20_000)
-  assert sim_study.verdict((0.2, 1.0), 10_000, small).startswith('held')
-  assert sim_study.verdict((-1.0, -0.2), 20_000, small).startswith('did not hold')
-  assert sim_study.verdict((-0.2, 1.0), 10_000, small).startswith('inconclusive')
-  assert sim_study.verdict((-0.2, 1.0), 100_000, small).startswith('consistent with parity')
-  assert sim_study.verdict((0.2, 1.0), 100_000, small).startswith('did not hold')
+  low, high = values - 5.0, values + 5.0
+  assert studies.compare(low, high, 'lower')['verdict'] == 'held'
+  assert studies.compare(high, low, 'lower')['verdict'].startswith('did not hold')
+  assert studies.compare(values, values + 0.01 * tasks, 'lower')['verdict'].startswith(
+      'inconclusive')
+  assert studies.compare(values, values + 0.01 * tasks, 'parity')['verdict'].startswith(
+      'consistent with parity')
+  assert studies.compare(low, high, 'parity')['verdict'].startswith('did not hold')
+  # A baseline's tasks [T] against a model's seeds [S, T]: broadcast over the seeds.
+  c = studies.compare(low, tasks + 5.0, 'lower')
+  assert c['difference'] == pytest.approx(10.0) and c['verdict'] == 'held'
+  assert sim_study.verdict(low, high, 10_000, (10_000,))['verdict'] == 'held'
+  assert sim_study.verdict(low, high, 100_000, (10_000,))['verdict'].startswith('did not')
 
 
 def test_the_study_refuses_the_arena_and_bad_sizes(tmp_path):

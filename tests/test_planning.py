@@ -8,6 +8,7 @@ import numpy as np
 import orbax.checkpoint as ocp
 import pytest
 
+from poke_jax import paper_figures
 from poke_jax.configs import default
 from poke_jax.evaluation import checkpoints
 from poke_jax.evaluation import metrics
@@ -49,6 +50,37 @@ def test_several_models_share_tasks_and_programs(evaluation, eval_config):
   assert both['near']['random']['episodes'] == results['near']['random']['episodes']
   with pytest.raises(ValueError, match='at least one'):
     runner.evaluate_models(eval_config, {}, None, ('near',), ('greedy',), 2)
+
+
+def test_paper_figures_compare_seeds_of_both_models_with_blob_on_the_same_tasks(
+    evaluation, eval_config, tmp_path):
+  """Runs named {joint,inverse}_sSEED evaluated together give Figure 5b's columns (every
+  seed's values) and claims, written as markdown, JSON and a chart; a suite with results
+  for no run gives nothing."""
+  params = planners.dummy_params(eval_config)
+  other = jax.tree_util.tree_map(lambda x: -x, params)
+  models = {'joint_s0': params, 'joint_s1': other, 'inverse_s0': other, 'inverse_s1': params}
+  results = runner.evaluate_models(eval_config, models, None, ('far',), ('greedy', 'blob'),
+                                   2, verbose=False, release=False)
+  rep = paper_figures.report(results, seeds=(0, 1))
+  cols = rep['far']['columns']
+  assert list(cols) == ['blob', 'greedy joint', 'greedy inverse']
+  assert (cols['greedy joint']['seeds'], cols['greedy joint']['tasks']) == (2, 2)
+  assert cols['blob']['seeds'] == 1
+  # The same parameters on the same tasks give the same episodes, whatever the name.
+  joint = np.mean(results['far']['greedy@joint_s0']['episodes']['relative_location_error']
+                  + results['far']['greedy@joint_s1']['episodes']['relative_location_error'])
+  assert cols['greedy joint']['mean'] == pytest.approx(joint)
+  assert cols['greedy joint']['mean'] == pytest.approx(cols['greedy inverse']['mean'])
+  claims = {c['claim']: c for c in rep['far']['claims']}
+  assert len(claims) == 2
+  assert all(c['verdict'] for c in claims.values())
+  paper_figures.write(tmp_path, rep, ['test header'])
+  text = (tmp_path / 'paper_figures.md').read_text()
+  assert 'test header' in text and '| greedy joint | 2 x 2 |' in text
+  assert (tmp_path / 'fig5b.png').stat().st_size > 0
+  assert json.loads((tmp_path / 'paper_figures.json').read_text())['report']['far']
+  assert paper_figures.report({'near': results['far']}, seeds=(0, 1)) == {}
 
 
 def test_suites_are_seeded_and_shaped(eval_config):

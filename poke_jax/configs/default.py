@@ -42,6 +42,8 @@ def sim_config() -> ml_collections.ConfigDict:
       rest_speed=0.01,              # m/s: below this (and the angular bound) at rest.
       rest_angular_speed=0.1,       # rad/s.
       poke_length=(0.04, 0.12),     # Range of poke lengths l (m).
+      poke_reach=0.0,               # Plane world: a force at p acts on an object this close
+                                    # (m), at its nearest point (the arena's finger has a size).
       warp_contacts=32,             # MJX Warp buffers per world: contacts and constraint
       warp_constraints=192,         # rows (settled tiny worlds used < 7 and <= 48; Warp
                                     # warns when a step overflows them).
@@ -251,6 +253,9 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.sim.num_objects = config.sim.min_objects = 1
     config.sim.push_steps = 10            # The force acts for 40 ms.
     config.sim.poke_length = (0.02, 0.10)  # Above data.no_poke_distance; 8 mm a bin.
+    # A 2 cm reach, as a 2 cm fingertip's: a poke decoded at a location bin's centre
+    # (a 3.3 cm square) beside the 5 cm wide rectangle still touches it.
+    config.sim.poke_reach = 0.02
     config.render.camera = 'top'
     config.render.shadows = False
     # 100,800 training pairs (5% of the episodes each for validation and test): the

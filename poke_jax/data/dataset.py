@@ -92,11 +92,15 @@ def config_fingerprint(config) -> str:
   # MJX's kernels matter only to the mjx backend (and differ in float rounding alone).
   data['mjx_impl'] = mjx_impl.resolve_impl(config.data.mjx_impl) if data['backend'] == 'mjx' else None
   sim = config.sim.to_dict()
-  if sim.get('world') == 'arena':   # The arena's datasets keep the fingerprint they had.
-    del sim['world']
+  if sim.get('world', 'arena') == 'arena':   # The arena's datasets keep the fingerprint they
+    for field in PLANE_FIELDS:               # had before the plane world's fields.
+      sim.pop(field, None)
   return json.dumps(dict(seed=config.seed, sim=sim,
                          render=config.render.to_dict(), data=data),
                     sort_keys=True, default=list)
+
+
+PLANE_FIELDS = ('world', 'poke_reach')   # sim fields that only the plane world reads.
 
 
 def resolve_backend(config) -> str:

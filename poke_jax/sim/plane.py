@@ -10,9 +10,11 @@ collection, model, training, planning and evaluation code runs on it, selected b
 - each object carries planar joints (slide x, slide y, turn about z; qpos and qvel
   [x, y, yaw] per slot) whose damping is the plane's friction and whose ranges keep it in
   view (`assets/plane/objects/rectangle.xml`);
-- a poke [x, y, theta, length] pushes the object under p (the first whose footprint holds
-  it; a poke beside every object does nothing) with a constant force along theta, applied
-  at p (its torque about the centre of mass taken at the poke's start) for
+- a poke [x, y, theta, length] pushes the object at p (the first whose footprint lies
+  within `sim.poke_reach` of p, as a fingertip of that radius would touch it; a poke
+  further from every object does nothing) with a constant force along theta, applied at
+  the footprint's point nearest p (its torque about the centre of mass taken at the
+  poke's start) for
   `sim.push_steps` physics steps, then the world runs until the object rests. The force's
   impulse is `length` times the slide damping, so that a poke at the centre of mass moves
   the object `length` metres (away from the ranges' ends): a poke's length keeps its
@@ -118,20 +120,25 @@ class PlaneWorld(world_lib.PokeWorld):
 
   def wrench(self, qpos: jax.Array, action: jax.Array) -> jax.Array:
     """One world's poke as applied forces: rows [N, 6] (force, torque about the centre of
-    mass) of xfrc_applied for its objects, held for `sim.push_steps` steps; zero for
-    every object but the first whose footprint holds p."""
+    mass) of xfrc_applied for its objects, held for `sim.push_steps` steps. The force
+    acts on the first object whose footprint lies within `sim.poke_reach` of p, at the
+    footprint's point nearest p (p itself where it lies on it); the others get none."""
     xy, yaw = self._planar(qpos)
     pos, _ = self.pose_from_qpos(qpos)
     p, theta, length = action[:2], action[2], action[3]
     d = p - xy                                                            # [N, 2]
     c, s = jnp.cos(yaw), jnp.sin(yaw)
     local = jnp.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], -1)
-    inside = jnp.all(jnp.abs(local - self.footprint[:, :2]) <= self.footprint[:, 2:], -1)
-    hit = inside & (jnp.cumsum(inside) == 1)                             # The first one.
+    centre, half = self.footprint[:, :2], self.footprint[:, 2:]
+    nearest = centre + jnp.clip(local - centre, -half, half)             # On the box.
+    reach = jnp.linalg.norm(local - nearest, axis=-1) <= self.config.poke_reach
+    hit = reach & (jnp.cumsum(reach) == 1)                               # The first one.
     duration = self.config.push_steps * float(self.mj_model.opt.timestep)
     force = (length * self.slide_damping / duration)[:, None] * jnp.stack(
         [jnp.cos(theta), jnp.sin(theta)])                                 # [N, 2]
-    r = p - pos[:, :2]
+    at = xy + jnp.stack([c * nearest[:, 0] - s * nearest[:, 1],
+                         s * nearest[:, 0] + c * nearest[:, 1]], -1)      # World frame.
+    r = at - pos[:, :2]
     torque = r[:, 0] * force[:, 1] - r[:, 1] * force[:, 0]
     zeros = jnp.zeros_like(torque)
     rows = jnp.stack([force[:, 0], force[:, 1], zeros, zeros, zeros, torque], -1)

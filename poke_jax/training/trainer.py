@@ -404,13 +404,18 @@ def _flatten(tree: dict, prefix: str = '') -> dict:
   return out
 
 
+# Config fields younger than some runs, with the values that those runs were trained
+# with: a config.json without them reads as these.
+ADDED_FIELDS = {'sim.world': 'arena', 'sim.poke_reach': 0.0, 'train.num_examples': 0}
+
+
 def _config_changes(config, workdir: pathlib.Path) -> dict:
   """{field: [stored, new]} where `config` differs from the run's config.json in what
   training computes; a ValueError listing them unless `train.resume_with_changes`."""
   path = workdir / 'config.json'
   if not path.is_file():
     return {}
-  old = _flatten(json.loads(path.read_text()))
+  old = {**ADDED_FIELDS, **_flatten(json.loads(path.read_text()))}
   new = _flatten(json.loads(config.to_json_best_effort()))
   skip = lambda k: k.split('.')[0] in _UNTRAINED or k == 'train.resume_with_changes'
   changes = {k: [old.get(k), new.get(k)] for k in sorted(set(old) | set(new))
