@@ -80,6 +80,8 @@ def test_planning_and_evaluation_import_nothing_from_training():
   assert out.returncode == 0, out.stderr[-2000:]
   assert out.stdout.strip().splitlines()[-1] == '[]'
   graph = _graph()
+  lower = ('poke_jax.planning', 'poke_jax.models', 'poke_jax.sim')
+  in_package = lambda module, package: module == package or module.startswith(package + '.')
   for name, edges in graph.items():
-    if name.startswith(('poke_jax.planning', 'poke_jax.models', 'poke_jax.sim')):
-      assert not {e for e in edges if e.startswith('poke_jax.training')}, name
+    if any(in_package(name, package) for package in lower):
+      assert not {e for e in edges if in_package(e, 'poke_jax.training')}, name
