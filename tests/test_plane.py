@@ -161,7 +161,8 @@ def test_the_study_trains_both_models_at_every_size_and_writes_its_verdict(tmp_p
       '--small_sizes=100', '--seeds=0,1', '--episodes=3', '--baselines=oracle',
       '--config.train.num_steps=6', '--config.train.eval_every=3',
       '--config.train.checkpoint_every=3', '--config.train.warmup_steps=2',
-      '--config.train.eval_batches=1')
+      '--config.train.eval_batches=1', '--config.train.batch_size=8',
+      '--config.train.eval_batch_size=8')
   assert result.returncode == 0, result.stderr
   report = json.loads((tmp_path / 'study.json').read_text())
   assert sorted(report['validation']) == sorted(
