@@ -141,7 +141,8 @@ def test_two_level_intervals_cover_seeds_and_tasks_and_state_the_claim():
 
 
 def test_the_study_refuses_the_arena_and_bad_sizes(tmp_path):
-  result = run_entry_point('sim_study', f'--workdir={tmp_path}', '--sizes=10,20')
+  result = run_entry_point('sim_study', f'--workdir={tmp_path}',
+                           '--config=poke_jax/configs/default.py:default', '--sizes=10,20')
   assert result.returncode != 0
   assert 'the 2-D study runs in the plane world' in result.stderr
   result = run_entry_point('sim_study', f'--workdir={tmp_path}',

@@ -28,13 +28,14 @@ class UserError(Exception):
   """Bad input found by an entry point; its message is shown as is."""
 
 
-def define_flags(default_workdir: str | None = None) -> None:
-  """Defines --config and --workdir, once per process: a process that imports several
-  entry points (the tests run their error paths in one) shares them, with the first
-  definition's default workdir."""
+def define_flags(default_workdir: str | None = None, variant: str = 'default') -> None:
+  """Defines --config (default: `variant` of configs/default.py) and --workdir, once per
+  process: a process that imports several entry points (the tests run their error paths
+  in one) shares them, with the first definition's defaults."""
   if 'config' in flags.FLAGS:
     return
-  config_flags.DEFINE_config_file('config', DEFAULT_CONFIG, 'Config file and variant.',
+  default = DEFAULT_CONFIG if variant == 'default' else f'{DEFAULT_CONFIG}:{variant}'
+  config_flags.DEFINE_config_file('config', default, 'Config file and variant.',
                                   lock_config=True)
   flags.DEFINE_string('workdir', default_workdir, 'Directory for outputs.')
 

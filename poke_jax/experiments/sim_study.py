@@ -1,7 +1,7 @@
 """The paper's 2-D study (its Figure 5c): joint against inverse-only by training set size.
 
   python -m poke_jax.experiments.sim_study --workdir DIR \
-      [--config=poke_jax/configs/default.py:sim2d] [--sizes 10000,20000,100000] \
+      [--config=poke_jax/configs/default.py:sim2d_cpu] [--sizes 10000,20000,100000] \
       [--seeds 0,1,2] [--episodes 64] [--suite far]
 
 Generates the plane world's dataset (unless DIR/data holds it), trains the joint
@@ -9,7 +9,7 @@ Generates the plane world's dataset (unless DIR/data holds it), trains the joint
 for every size N and seed (runs in DIR/runs/, resumed where they are), evaluates every
 run's greedy planner and the blob, random and oracle baselines on the same tasks, and
 writes DIR/study.json, DIR/study.md (tables, intervals over seeds and tasks, the verdict
-on the paper's claim) and DIR/distance_to_goal.png. `:sim2d` is sized for a GPU;
+on the paper's claim) and DIR/distance_to_goal.png. The default config, `:sim2d`, is sized for a GPU;
 `:sim2d_cpu` runs on a 2-core CPU in under 30 minutes (32 x 32 images, a narrower
 encoder, 1,500 steps of batch 64).
 """
@@ -20,7 +20,7 @@ from ml_collections import config_flags
 from poke_jax import sim_study
 from poke_jax.experiments import cli
 
-cli.define_flags()
+cli.define_flags(variant='sim2d')
 flags.DEFINE_list('sizes', ['10000', '20000', '100000'], 'Training set sizes (pairs).')
 flags.DEFINE_list('small_sizes', ['10000', '20000'],
                   'Sizes at which the paper finds the joint model ahead (at par at the rest).')
