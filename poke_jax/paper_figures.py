@@ -21,19 +21,15 @@ from __future__ import annotations
 
 import json
 import pathlib
-import time
 from typing import Sequence
 
-import jax
 import ml_collections
 import numpy as np
 
 from poke_jax import studies
 from poke_jax import viz
-from poke_jax.evaluation import checkpoints
 from poke_jax.evaluation import figures
 from poke_jax.evaluation import runner
-from poke_jax.training import trainer
 
 SUITES = ('single', 'far', 'obstacle')
 PLANNERS = ('greedy', 'forward_search')
@@ -163,30 +159,17 @@ def run(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
   seeds = tuple(int(s) for s in seeds)
   if not seeds:
     raise ValueError('the arena comparisons need at least one seed')
-  if jax.process_count() > 1:
-    raise ValueError('the arena comparisons run in one process')
-  runner.validate(config, suites, tuple(planners) + tuple(baselines))
   num = config.eval.num_episodes if num_episodes is None else num_episodes
   workdir = pathlib.Path(workdir)
-  workdir.mkdir(parents=True, exist_ok=True)
-  start = time.perf_counter()
-  trainer.validate(config, len(jax.devices()))
-  trainer.ensure_dataset(config, workdir)
-  generated = time.perf_counter()
   names = {run_name(m, s): {'seed': s, 'model.fwd_weight': w}
            for m, w in studies.MODELS.items() for s in seeds}
-  summaries = studies.train_runs(config, workdir, names)
-  trained = time.perf_counter()
-  models = {n: checkpoints.load_params(config, workdir / 'runs' / n)[0] for n in names}
-  results = runner.evaluate_models(config, models, workdir / 'eval', suites,
-                                   tuple(planners) + tuple(baselines), num)
-  evaluated = time.perf_counter()
+  summaries, results, stages = studies.run(config, workdir, names, suites,
+                                           tuple(planners) + tuple(baselines), num)
   rep = report(results, seeds, planners, baselines)
-  stages = dict(generate=generated - start, train=trained - generated,
-                evaluate=evaluated - trained)
+  total = sum(stages.values())
   header = [f'Workdir `{workdir}`, config variant `{variant}`, seeds {list(seeds)}, '
             f'{num} tasks a suite (the same for every planner), wall '
-            f'{evaluated - start:.0f} s (generate {stages["generate"]:.0f}, train '
+            f'{total:.0f} s (generate {stages["generate"]:.0f}, train '
             f'{stages["train"]:.0f}, evaluate {stages["evaluate"]:.0f}).']
   write(workdir, rep, header, variant=variant, seeds=list(seeds), num_episodes=num,
         stages_s=stages, validation={k: v['validation'] for k, v in summaries.items()})

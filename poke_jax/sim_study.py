@@ -26,19 +26,15 @@ from __future__ import annotations
 
 import json
 import pathlib
-import time
 from typing import Sequence
 
-import jax
 import ml_collections
 import numpy as np
 
 from poke_jax import studies
 from poke_jax import viz
-from poke_jax.evaluation import checkpoints
 from poke_jax.evaluation import runner
 from poke_jax.sim import scene
-from poke_jax.training import trainer
 
 BASELINES = ('blob', 'random', 'oracle')
 SUMMARY_FILE = 'study.json'
@@ -71,13 +67,11 @@ def _check(config, sizes: Sequence[int], seeds: Sequence[int]) -> None:
                      f'split of data.num_pokes={d.num_pokes} (about {int(train_pairs)} pairs)')
 
 
-def train_runs(config, workdir: pathlib.Path, sizes: Sequence[int],
-               seeds: Sequence[int]) -> dict:
-  """Trains (or resumes) every run; returns {run name: its training summary}."""
-  return studies.train_runs(config, workdir, {
-      run_name(model, size, seed): {'seed': seed, 'model.fwd_weight': fwd_weight,
-                                    'train.num_examples': size}
-      for size in sizes for model, fwd_weight in MODELS.items() for seed in seeds})
+def runs(sizes: Sequence[int], seeds: Sequence[int]) -> dict:
+  """{run name: config overrides} of every model, size and seed (`studies.run`'s runs)."""
+  return {run_name(model, size, seed): {'seed': seed, 'model.fwd_weight': fwd_weight,
+                                        'train.num_examples': size}
+          for size in sizes for model, fwd_weight in MODELS.items() for seed in seeds}
 
 
 def summarize(results: dict, suite: str, sizes: Sequence[int], seeds: Sequence[int],
@@ -172,30 +166,15 @@ def run(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
   ahead (at the others, at par); `suite` defaults to the first of `eval.suites`."""
   sizes, seeds = tuple(int(n) for n in sizes), tuple(int(s) for s in seeds)
   _check(config, sizes, seeds)
-  if jax.process_count() > 1:
-    raise ValueError('the 2-D study runs in one process')
   suite = suite or runner.names(config.eval.suites)[0]
   num = config.eval.num_episodes if num_episodes is None else num_episodes
-  runner.validate(config, [suite], ('greedy',) + tuple(baselines))
   workdir = pathlib.Path(workdir)
-  workdir.mkdir(parents=True, exist_ok=True)
-  start = time.perf_counter()
-  trainer.validate(config, len(jax.devices()))
-  trainer.ensure_dataset(config, workdir)
-  generated = time.perf_counter()
-  summaries = train_runs(config, workdir, sizes, seeds)
-  trained = time.perf_counter()
-  models = {name: checkpoints.load_params(config, workdir / 'runs' / name)[0]
-            for name in summaries}
-  planners = ('greedy',) + tuple(baselines)
-  results = runner.evaluate_models(config, models, workdir / 'eval', [suite], planners, num)
-  evaluated = time.perf_counter()
+  summaries, results, stages = studies.run(config, workdir, runs(sizes, seeds), [suite],
+                                           ('greedy',) + tuple(baselines), num)
   summary = summarize(results, suite, sizes, seeds, baselines, small_sizes)
   report = dict(workdir=str(workdir), variant=variant, suite=suite, num_episodes=num,
                 sizes=list(sizes), seeds=list(seeds), small_sizes=list(small_sizes),
-                stages_s=dict(generate=generated - start, train=trained - generated,
-                              evaluate=evaluated - trained),
-                total_s=evaluated - start, summary=summary,
+                stages_s=stages, total_s=sum(stages.values()), summary=summary,
                 validation={k: v['validation'] for k, v in summaries.items()})
   (workdir / SUMMARY_FILE).write_text(json.dumps(report, indent=2, default=float))
   (workdir / 'study.md').write_text(markdown(report))

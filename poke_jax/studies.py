@@ -2,6 +2,7 @@
 
 A study trains one model per (variant, seed) on one dataset, evaluates every run on the
 same tasks and compares the variants. `train_runs` trains (or resumes) the runs;
+`run` does a whole study's work (dataset, runs, one evaluation of them all);
 `two_level_ci` and `describe` summarize a metric measured for S seeds on T tasks, so that
 an interval holds both the spread between training seeds and that between tasks;
 `compare` states a difference and what it says of a claim.
@@ -10,12 +11,16 @@ an interval holds both the spread between training seeds and that between tasks;
 from __future__ import annotations
 
 import pathlib
-from typing import Mapping
+import time
+from typing import Mapping, Sequence
 
+import jax
 import ml_collections
 import numpy as np
 
+from poke_jax.evaluation import checkpoints
 from poke_jax.evaluation import metrics
+from poke_jax.evaluation import runner
 from poke_jax.training import trainer
 
 MODELS = {'joint': 0.1, 'inverse': 0.0}   # lambda, the forward term's weight.
@@ -34,6 +39,30 @@ def train_runs(config: ml_collections.ConfigDict, workdir: pathlib.Path,
     print(f'study: training {name}', flush=True)
     out[name] = trainer.train_and_evaluate(run, workdir / 'runs' / name)
   return out
+
+
+def run(config: ml_collections.ConfigDict, workdir: pathlib.Path, runs: Mapping[str, Mapping],
+        suites: Sequence[str], planners: Sequence[str], num_episodes: int) -> tuple:
+  """The dataset WORKDIR/data (generated unless there), every run of `runs` trained
+  (`train_runs`), then the parameters each kept evaluated by `planners` on the same tasks
+  of `suites` in one `runner.evaluate_models` call (WORKDIR/eval). Returns ({name:
+  training summary}, the evaluation's results, {stage: wall seconds})."""
+  if jax.process_count() > 1:
+    raise ValueError('a study runs in one process')
+  runner.validate(config, suites, planners)
+  workdir.mkdir(parents=True, exist_ok=True)
+  start = time.perf_counter()
+  trainer.validate(config, len(jax.devices()))
+  trainer.ensure_dataset(config, workdir)
+  generated = time.perf_counter()
+  summaries = train_runs(config, workdir, runs)
+  trained = time.perf_counter()
+  models = {n: checkpoints.load_params(config, workdir / 'runs' / n)[0] for n in runs}
+  results = runner.evaluate_models(config, models, workdir / 'eval', suites, planners,
+                                   num_episodes)
+  stages = dict(generate=generated - start, train=trained - generated,
+                evaluate=time.perf_counter() - trained)
+  return summaries, results, stages
 
 
 def two_level_ci(values: np.ndarray, samples: int = metrics.BOOTSTRAP_SAMPLES,
