@@ -34,28 +34,42 @@ def _first_line(e: BaseException) -> str:
 
 
 def restore(manager: ocp.CheckpointManager, step: int, target, workdir: pathlib.Path,
-            whose: str, hint: str = '', expected_digest: str | None = None):
+            whose: str, hint: str = '', expected_digest: str | None = None, part: str = ''):
   """`target`'s pytree (a TrainState or its parameters) restored from checkpoint `step`.
 
-  A checkpoint whose stored shapes or structure do not fit `target` is a ValueError
-  naming the step and the workdir; one that cannot be read, or whose contents differ from
-  `expected_digest` (`digest` at save time; None: not checked), is a CorruptCheckpoint.
+  With `part` (e.g. 'params'), `target` is that entry of the checkpoint alone: the rest is
+  restored in the layout stored with it (read from its metadata), so that a caller needs
+  no knowledge of what else was saved (the optimizer's state, say), and `part` is
+  returned. A checkpoint whose stored shapes or structure do not fit `target` is a
+  ValueError naming the step and the workdir; one that cannot be read, or whose contents
+  differ from `expected_digest` (`digest` at save time; None: not checked), is a
+  CorruptCheckpoint.
   """
   abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, target)
-  misfit = _misfit(manager, step, abstract)
+  stored = _stored(manager, step)
+  misfit = _misfit(stored, abstract, part)
   if misfit:
     raise ValueError(f'checkpoint at step {step} in {workdir} does not fit the model of '
                      f'{whose}: {misfit}' + (f'; {hint}' if hint else ''))
+  if part:
+    if stored is None:
+      raise CorruptCheckpoint(f'checkpoint at step {step} in {workdir} cannot be read: it '
+                              f'has no metadata')
+    abstract = {**jax.tree_util.tree_map(lambda m: jax.ShapeDtypeStruct(m.shape, m.dtype),
+                                         dict(stored)), part: abstract}
   try:
     restored = manager.restore(step, args=ocp.args.StandardRestore(abstract))
   except Exception as e:  # pylint: disable=broad-except  (orbax raises bare Exceptions)
     # The stored shapes fit (`_misfit`): what fails now is reading the data.
     raise CorruptCheckpoint(f'checkpoint at step {step} in {workdir} cannot be read: '
                             f'{_first_line(e)}') from e
-  if expected_digest is not None and digest(restored) != expected_digest:
+  # An order digest follows the saved pytree's own leaf order, which a restore in the
+  # stored layout (`part`) does not reproduce: only path digests are checked there.
+  checkable = not part or (expected_digest or '').startswith(PATH_DIGEST)
+  if checkable and not matches(restored, expected_digest):
     raise CorruptCheckpoint(f'checkpoint at step {step} in {workdir} is corrupt: its '
                             f'contents differ from the digest written with it')
-  return restored
+  return restored[part] if part else restored
 
 
 def _path(keys) -> str:
@@ -63,21 +77,31 @@ def _path(keys) -> str:
   return re.sub(r'\.(\w+)', r'[\1]', jax.tree_util.keystr(keys)).replace("'", '')
 
 
-def _misfit(manager: ocp.CheckpointManager, step: int, abstract) -> str:
-  """Where checkpoint `step`'s stored shapes (its metadata, read before any array) differ
-  from `abstract`'s, '' if they agree or the metadata cannot be read. Checking first
-  keeps a restore that cannot fit from starting reads it would leave in flight."""
+def _stored(manager: ocp.CheckpointManager, step: int):
+  """Checkpoint `step`'s stored tree of array metadata (read before any array), or None."""
   try:
     stored = ocp.StandardCheckpointer().metadata(manager.directory / str(step) / 'default')
-    stored = getattr(stored, 'item_metadata', stored)
+  except Exception:  # pylint: disable=broad-except  (no metadata: restore decides)
+    return None
+  return getattr(stored, 'item_metadata', stored)
+
+
+def _misfit(stored, abstract, part: str = '') -> str:
+  """Where the `stored` shapes (`_stored`; of its entry `part` alone if given) differ from
+  `abstract`'s, '' if they agree or there is no metadata. Checking first keeps a restore
+  that cannot fit from starting reads it would leave in flight."""
+  try:
     shapes = {_path(k): tuple(v.shape)
               for k, v in jax.tree_util.tree_flatten_with_path(stored)[0]
               if getattr(v, 'shape', None) is not None}
-  except Exception:  # pylint: disable=broad-except  (no metadata: restore decides)
+  except Exception:  # pylint: disable=broad-except  (unreadable metadata: restore decides)
     return ''
   if not shapes:
     return ''
-  wanted = {_path(k): tuple(np.shape(v))
+  prefix = f'[{part}]' if part else ''
+  if part:
+    shapes = {k: v for k, v in shapes.items() if k.startswith(prefix)}
+  wanted = {prefix + _path(k): tuple(np.shape(v))
             for k, v in jax.tree_util.tree_flatten_with_path(abstract)[0]}
   for name, shape in wanted.items():
     if name not in shapes:
@@ -88,17 +112,47 @@ def _misfit(manager: ocp.CheckpointManager, step: int, abstract) -> str:
   return f'it has {extra[0]}, which the model lacks' if extra else ''
 
 
+# Digests keyed by leaf paths carry this prefix; plain hex digests are order digests.
+PATH_DIGEST = 'path-sha256:'
+
+
+def _leaf_bytes(a) -> tuple[bytes, bytes]:
+  """(dtype and shape, data) of a leaf; integers as int64, so that a step counter restored
+  as another integer type (or from a Python int) hashes alike."""
+  a = np.asarray(a)
+  a = np.ascontiguousarray(a.astype(np.int64) if a.dtype.kind in 'iub' else a)
+  return f'{a.dtype}{a.shape}'.encode(), a.tobytes()
+
+
 def digest(tree) -> str:
-  """sha256 of a pytree's arrays (dtype, shape and bytes of each leaf, in tree order).
-  Integer leaves are hashed as int64, so that a step counter restored as another integer
-  type (or from a Python int) has the same digest."""
+  """sha256 of a pytree's arrays keyed by their paths (path, dtype, shape and bytes of each
+  leaf, in path order): a dataclass and the nested dict it is stored as have the same
+  digest, so a checkpoint can be checked without the program that saved it."""
+  h = hashlib.sha256()
+  leaves = jax.tree_util.tree_flatten_with_path(to_host(tree))[0]
+  for name, leaf in sorted(((_path(k), v) for k, v in leaves), key=lambda kv: kv[0]):
+    head, data = _leaf_bytes(leaf)
+    h.update(name.encode() + head)
+    h.update(data)
+  return PATH_DIGEST + h.hexdigest()
+
+
+def order_digest(tree) -> str:
+  """sha256 of a pytree's arrays in tree order (dtype, shape and bytes of each leaf), as
+  checkpoint digests without the `PATH_DIGEST` prefix are."""
   h = hashlib.sha256()
   for leaf in jax.tree_util.tree_leaves(to_host(tree)):
-    a = np.asarray(leaf)
-    a = np.ascontiguousarray(a.astype(np.int64) if a.dtype.kind in 'iub' else a)
-    h.update(f'{a.dtype}{a.shape}'.encode())
-    h.update(a.tobytes())
+    head, data = _leaf_bytes(leaf)
+    h.update(head)
+    h.update(data)
   return h.hexdigest()
+
+
+def matches(tree, expected: str | None) -> bool:
+  """Whether `tree` has the digest `expected` (a path or an order digest; None: True)."""
+  if expected is None:
+    return True
+  return (digest(tree) if expected.startswith(PATH_DIGEST) else order_digest(tree)) == expected
 
 
 def all_finite(tree) -> bool:

@@ -91,6 +91,35 @@ def test_evaluate_refuses_non_finite_parameters(tmp_path):
     checkpoints.load_params(config, tmp_path)
 
 
+def test_path_and_order_digests_are_both_checked(tmp_path):
+  """Checkpoints carry path digests (alike for a TrainState and the dict it is stored
+  as) or order digests (in the saved pytree's leaf order): restoring checks either."""
+  config = default.get_config('tiny')
+  state = trainer.create_train_state(config, jax.random.PRNGKey(0))
+  moved = state.replace(step=state.step + 1)
+  for digest in (checkpointing.digest, checkpointing.order_digest):
+    assert checkpointing.matches(state, digest(state))
+    assert not checkpointing.matches(moved, digest(state))
+  assert checkpointing.digest(state).startswith(checkpointing.PATH_DIGEST)
+  assert checkpointing.matches(state, None)
+  with ocp.CheckpointManager((tmp_path / 'checkpoints').absolute()) as manager:
+    manager.save(1, args=ocp.args.StandardSave(state))
+    manager.wait_until_finished()
+    for digest in (checkpointing.digest, checkpointing.order_digest):
+      checkpointing.restore(manager, 1, state, tmp_path, 'this config',
+                            expected_digest=digest(state))
+      with pytest.raises(checkpointing.CorruptCheckpoint, match='step 1 .* is corrupt'):
+        checkpointing.restore(manager, 1, state, tmp_path, 'this config',
+                              expected_digest=digest(moved))
+    # The parameters alone, the rest restored in its stored layout: path digests checked.
+    params = checkpointing.restore(manager, 1, state.params, tmp_path, 'this config',
+                                   expected_digest=checkpointing.digest(state), part='params')
+    assert checkpointing.digest(params) == checkpointing.digest(state.params)
+    with pytest.raises(checkpointing.CorruptCheckpoint, match='is corrupt'):
+      checkpointing.restore(manager, 1, state.params, tmp_path, 'this config',
+                            expected_digest=checkpointing.digest(moved), part='params')
+
+
 def _biggest_file(directory: pathlib.Path) -> pathlib.Path:
   return max((p for p in directory.rglob('*') if p.is_file()), key=lambda p: p.stat().st_size)
 

@@ -5,6 +5,8 @@ import pathlib
 import subprocess
 import sys
 
+import numpy as np
+
 from conftest import ROOT
 
 PACKAGE = ROOT / 'poke_jax'
@@ -68,19 +70,37 @@ def test_cycles_are_found():
   assert _cycle({'a': {'b'}, 'b': set()}) == []
 
 
-def test_planning_and_evaluation_import_nothing_from_training():
-  """At import time, in a fresh interpreter: the planners, the closed loop and loading a
-  trained model's parameters need no optimizer, no trainer and no input pipeline."""
-  code = ('import sys; import poke_jax.planning.episodes, poke_jax.planning.blob, '
-          'poke_jax.evaluation.runner, poke_jax.evaluation.checkpoints, '
-          'poke_jax.evaluation.figures; '
+def test_planning_and_evaluation_import_nothing_from_training(tmp_path):
+  """In a fresh interpreter: the planners, the closed loop and loading a trained model's
+  parameters from a training checkpoint (optimizer state and all) import no optimizer, no
+  trainer and no input pipeline; nor does their source, even inside functions."""
+  import jax  # pylint: disable=g-import-not-at-top
+  import orbax.checkpoint as ocp  # pylint: disable=g-import-not-at-top
+  from poke_jax import checkpointing  # pylint: disable=g-import-not-at-top
+  from poke_jax.configs import default  # pylint: disable=g-import-not-at-top
+  from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
+  config = default.get_config('tiny')
+  state = trainer.create_train_state(config, jax.random.PRNGKey(0))
+  with ocp.CheckpointManager((tmp_path / 'checkpoints').absolute()) as manager:
+    manager.save(3, args=ocp.args.StandardSave(state))
+  checkpointing.Digests(tmp_path).record(3, checkpointing.digest(state), [3])
+  (tmp_path / 'config.json').write_text(config.to_json())
+  code = ('import sys; import numpy as np; import poke_jax.planning.episodes, '
+          'poke_jax.planning.blob, poke_jax.evaluation.runner, poke_jax.evaluation.figures; '
+          'from poke_jax.evaluation import checkpoints; '
+          f'params, step = checkpoints.load_params(checkpoints.load_config({str(tmp_path)!r}), '
+          f"{str(tmp_path)!r}, which='latest'); "
+          "print(step, float(np.sum(params['encoder']['conv1']['kernel']))); "
           "print(sorted(m for m in sys.modules if m.startswith('poke_jax.training')))")
   out = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True,
                        timeout=300)
   assert out.returncode == 0, out.stderr[-2000:]
-  assert out.stdout.strip().splitlines()[-1] == '[]'
+  loaded, imported = out.stdout.strip().splitlines()[-2:]
+  kernel = float(np.sum(np.asarray(state.params['encoder']['conv1']['kernel'])))
+  assert loaded.split()[0] == '3' and abs(float(loaded.split()[1]) - kernel) < 1e-4
+  assert imported == '[]'
   graph = _graph()
-  lower = ('poke_jax.planning', 'poke_jax.models', 'poke_jax.sim')
+  lower = ('poke_jax.planning', 'poke_jax.evaluation', 'poke_jax.models', 'poke_jax.sim')
   in_package = lambda module, package: module == package or module.startswith(package + '.')
   for name, edges in graph.items():
     if any(in_package(name, package) for package in lower):

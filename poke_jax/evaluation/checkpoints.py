@@ -73,23 +73,20 @@ def load_params(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
       raise FileNotFoundError(f'workdir {workdir} has no checkpoint'
                               + ('' if step is None else f' at step {step}')
                               + (' in best/' if params_only else ''))
+    target = networks.abstract_params(networks.make_model(config))
     if params_only:
-      target = networks.abstract_params(networks.make_model(config))
-      expected = _best_record(workdir).get('digest')
+      expected, part = _best_record(workdir).get('digest'), ''
     else:
-      # A training checkpoint holds the optimizer's state too: its restore target (and
-      # the digest over the whole state) needs the trainer's state layout.
-      from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
-      target = jax.eval_shape(lambda key: trainer.create_train_state(config, key),
-                              jax.random.PRNGKey(0))
-      expected = checkpointing.Digests(workdir).get(step)
-    restored = checkpointing.restore(manager, step, target, workdir, 'its config.json',
-                                     expected_digest=expected)
+      # A training checkpoint holds the optimizer's state too, restored in the layout
+      # stored with it: loading needs no knowledge of the trainer's state.
+      expected, part = checkpointing.Digests(workdir).get(step), 'params'
+    params = checkpointing.restore(manager, step, target, workdir, 'its config.json',
+                                   expected_digest=expected, part=part)
   # Host arrays: restored ones are committed to a device with a sharding, which jitted
   # programs taking them would carry into their HLO, so that a planner program compiled
   # for freshly initialized parameters would not be found in the persistent
   # compilation cache for loaded ones (nor the other way round).
-  params = jax.device_get(restored if params_only else restored.params)
+  params = jax.device_get(params)
   if not checkpointing.all_finite(params):
     raise ValueError(f'the parameters of step {step} in {workdir} are not finite: the run '
                      f'diverged; train it again (e.g. with a lower train.learning_rate)')
