@@ -78,6 +78,31 @@ def test_local_heads_read_the_cells_around_the_location():
   np.testing.assert_array_equal(corner[0, 0, :, 0], [8.0, 10.0, 10.0])   # Clamped at edges.
 
 
+def test_split_trunk_gives_the_angle_and_length_heads_their_own_trunk():
+  """With `split_trunk` the location head's trunk feeds the location head alone; without
+  it (runs whose config lacks the field) all three heads read one trunk."""
+  key = jax.random.PRNGKey(0)
+  x, y = jax.random.normal(key, (2, 2, 6))
+  location, angle = jnp.array([0, 3]), jnp.array([1, 2])
+  for split in (True, False):
+    inverse = poke_model.InverseModel(num_locations=4, num_angles=3, num_lengths=2, hidden=8,
+                                      grid=2, split_trunk=split)
+    params = inverse.init(key, x, y, location, angle)['params']
+    assert ('head_trunk_0' in params) == split
+    zeroed = {k: jax.tree_util.tree_map(jnp.zeros_like, v) if k.startswith('trunk_') else v
+              for k, v in params.items()}
+    before = inverse.apply({'params': params}, x, y, location, angle)
+    after = inverse.apply({'params': zeroed}, x, y, location, angle)
+    assert not np.allclose(before[0], after[0])         # The location head reads the trunk.
+    for head in (1, 2):                                 # The others: only if they share it.
+      assert np.allclose(before[head], after[head]) == split
+  config = default.get_config('tiny')
+  assert poke_model.ModelSpec.from_config(config).split_trunk
+  with config.unlocked():
+    del config.model['split_trunk']
+  assert not poke_model.ModelSpec.from_config(config).split_trunk
+
+
 def test_model_options_train_and_decode():
   config = default.get_config('tiny')
   with config.unlocked():

@@ -103,6 +103,11 @@ def model_config() -> ml_collections.ConfigDict:
       # The angle and length heads also read both conv5 maps around the poke location
       # (needs feature_dim=0): validation angle top-1 9.5% against 5.3-7.4% without.
       local_heads=True,
+      # The angle and length heads on a trunk of their own, beside the location head's: on
+      # the shared trunk the length head stays at chance in the 2-D world (validation
+      # top-1 13% against 52%, angle 35% against 48%, no-poke recall 0% against 83%;
+      # experiments/results/design_choices.md).
+      split_trunk=True,
       forward_hidden=1024,
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
       dropout=0.0,                  # On the inverse model's hidden units, in training.
@@ -235,7 +240,8 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
         features=(96, 256, 384, 384, 256), conv1_kernel=11, conv1_stride=4, conv2_kernel=5,
         pools=(1, 2, 5)))
     config.model.feature_dim = 0          # x_t is AlexNet's pool5 (6 x 6 x 256).
-    config.model.local_heads = False      # The paper's heads: angle given location by FC.
+    config.model.local_heads = False      # The paper's heads: angle given location by FC,
+    config.model.split_trunk = False      # all three on one trunk.
     config.model.inverse_hidden = 1024
     config.model.forward_hidden = 1024
     config.model.dtype = 'bfloat16'

@@ -11,8 +11,10 @@ being 'no poke') given location and angle. The conditioning bins come from the l
 (teacher forcing) in training, and from the model's own decoding at inference.
 
 With `model.local_heads` (the default config) the angle and length heads also read both
-images' conv5 maps in a 3 x 3 window of cells around the location; `hidden_state` carries
-the maps after the trunk's output, so callers pass `h` along as before.
+images' conv5 maps in a 3 x 3 window of cells around the location; with
+`model.split_trunk` (the default config) they read a trunk of dense layers of their own
+instead of the location head's. `hidden_state` carries the trunks' outputs and the maps
+in one array `h`, which callers pass along to the heads.
 
 Forward model: [x_t, u_t], u_t the real-valued poke (normalized), through dense layers to
 a prediction of x_t+1.
@@ -119,9 +121,15 @@ class InverseModel(nn.Module):
   # cells), which `hidden_state` appends to the trunk's output. () turns this off.
   local_map: Sequence[int] = ()
   grid: int = 20
+  # The angle and length heads read a trunk of their own beside the location head's: on
+  # one shared trunk the 400-way location head takes the capacity the length head needs.
+  split_trunk: bool = False
 
   def setup(self):
     self.trunk = [nn.Dense(self.hidden, dtype=self.dtype), nn.Dense(self.hidden, dtype=self.dtype)]
+    if self.split_trunk:
+      self.head_trunk = [nn.Dense(self.hidden, dtype=self.dtype),
+                         nn.Dense(self.hidden, dtype=self.dtype)]
     self.drop = nn.Dropout(self.dropout)
     self.location_head = nn.Dense(self.num_locations, dtype=self.dtype)
     self.angle_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
@@ -132,11 +140,21 @@ class InverseModel(nn.Module):
   def _mlp(self, layers, x):
     return layers[1](nn.relu(layers[0](x)))
 
+  @property
+  def _trunks_width(self) -> int:
+    return self.hidden * (2 if self.split_trunk else 1)
+
   def hidden_state(self, x_t, x_next, train: bool = False):
-    """The trunk's output [B, hidden] (followed, with `local_map`, by both flattened maps)."""
-    h = jnp.concatenate([x_t, x_next], -1)
-    for layer in self.trunk:
-      h = self.drop(nn.relu(layer(h)), deterministic=not train or self.dropout == 0)
+    """The trunk's output [B, hidden] (then, with `split_trunk`, the heads' trunk's
+    [B, hidden]; then, with `local_map`, both flattened maps)."""
+    pair = jnp.concatenate([x_t, x_next], -1)
+    outputs = []
+    for trunk in [self.trunk] + ([self.head_trunk] if self.split_trunk else []):
+      h = pair
+      for layer in trunk:
+        h = self.drop(nn.relu(layer(h)), deterministic=not train or self.dropout == 0)
+      outputs.append(h)
+    h = jnp.concatenate(outputs, -1) if self.split_trunk else outputs[0]
     if self.local_map:
       n = int(np.prod(self.local_map))
       h = jnp.concatenate([h, x_t[:, :n].astype(h.dtype), x_next[:, :n].astype(h.dtype)], -1)
@@ -145,7 +163,7 @@ class InverseModel(nn.Module):
   def _local(self, h, location):
     """Both maps' 3 x 3 cells around each location bin's cell, flattened: [B, 18 C]."""
     mh, mw, c = self.local_map
-    maps = h[:, self.hidden:].reshape(-1, 2, mh, mw, c)
+    maps = h[:, self._trunks_width:].reshape(-1, 2, mh, mw, c)
     row, col = jnp.divmod(location, self.grid)
     offsets = jnp.arange(-1, 2)
     rows = jnp.clip((row[:, None] * 2 + 1) * mh // (2 * self.grid) + offsets, 0, mh - 1)
@@ -154,9 +172,12 @@ class InverseModel(nn.Module):
     return window.reshape(window.shape[0], -1)
 
   def _head_input(self, h, location, onehot):
+    """What the angle and length heads read: their trunk's output, the conditioning bins
+    (one-hot) and, with `local_map`, both maps around the location."""
+    trunk = h[:, self._trunks_width - self.hidden:self._trunks_width]
     if not self.local_map:
-      return jnp.concatenate([h, onehot], -1)
-    return jnp.concatenate([h[:, :self.hidden], onehot, self._local(h, location)], -1)
+      return jnp.concatenate([trunk, onehot], -1)
+    return jnp.concatenate([trunk, onehot, self._local(h, location)], -1)
 
   def location_logits(self, h):
     return self.location_head(h[:, :self.hidden])   # The trunk's part of h.
@@ -215,6 +236,7 @@ class ModelSpec:
   local_heads: bool = False             # Angle and length heads read conv5 around p.
   dropout: float = 0.0                  # On the inverse trunk's hidden units, in training.
   pool: str = 'slices'                  # `max_pool`'s implementation.
+  split_trunk: bool = False             # Angle and length heads on a trunk of their own.
 
   def __post_init__(self):
     if self.local_heads and self.feature_dim:
@@ -228,7 +250,8 @@ class ModelSpec:
     """The spec of `config`'s model (its `model`, `data` bins, `render` size and `sim`
     ranges); the optional fields keep their defaults where a run's config lacks them."""
     m, e = config.model, config.model.encoder
-    optional = {k: m[k] for k in ('keypoints', 'local_heads', 'dropout', 'pool') if k in m}
+    optional = {k: m[k] for k in ('keypoints', 'local_heads', 'dropout', 'pool', 'split_trunk')
+                if k in m}
     return cls(image_size=(int(config.render.height), int(config.render.width)),
                location_grid=int(config.data.location_grid),
                angle_bins=int(config.data.angle_bins), length_bins=int(config.data.length_bins),
@@ -275,7 +298,8 @@ class PokeModel(nn.Module):
                            c.pools, c.feature_dim, c.keypoints, dtype, c.pool)
     self.inverse = InverseModel(c.location_grid ** 2, c.angle_bins, c.length_bins + 1,
                                 c.inverse_hidden, dtype, c.dropout,
-                                c.feature_map_shape if c.local_heads else (), c.location_grid)
+                                c.feature_map_shape if c.local_heads else (), c.location_grid,
+                                c.split_trunk)
     self.forward_model = ForwardModel(c.forward_hidden, dtype)
 
   def encode_pair(self, before, after):

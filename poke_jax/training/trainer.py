@@ -406,7 +406,8 @@ def _flatten(tree: dict, prefix: str = '') -> dict:
 
 # Config fields younger than some runs, with the values that those runs were trained
 # with: a config.json without them reads as these.
-ADDED_FIELDS = {'sim.world': 'arena', 'sim.poke_reach': 0.0, 'train.num_examples': 0}
+ADDED_FIELDS = {'sim.world': 'arena', 'sim.poke_reach': 0.0, 'train.num_examples': 0,
+                'model.split_trunk': False}
 
 
 def _config_changes(config, workdir: pathlib.Path) -> dict:
