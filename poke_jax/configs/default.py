@@ -104,9 +104,9 @@ def model_config() -> ml_collections.ConfigDict:
       # (needs feature_dim=0): validation angle top-1 9.5% against 5.3-7.4% without.
       local_heads=True,
       # The angle and length heads on a trunk of their own, beside the location head's: on
-      # the shared trunk the length head stays at chance in the 2-D world (validation
-      # top-1 13% against 52%, angle 35% against 48%, no-poke recall 0% against 83%;
-      # experiments/results/design_choices.md).
+      # the shared trunk the length head stays near chance in the 2-D world (validation
+      # top-1 14% against 50%, angle 35% against 47%, no-poke recall 0% against 81%, seed
+      # 0; experiments/results/design_choices.md).
       split_trunk=True,
       forward_hidden=1024,
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.

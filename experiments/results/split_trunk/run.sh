@@ -3,7 +3,8 @@
 # (model.split_trunk), same data and steps, seeds $SEEDS (default 0 1):
 #   bash experiments/results/split_trunk/run.sh OUT
 # (a) the 2-D world: 20,000 pairs of sim2d_cpu (32 x 32), 1,500 steps of 64;
-# (b) the arena: the main job's dataset (15,000 pairs, 64 x 64), its 800 steps.
+# (b) the arena: the main job's dataset (15,000 pairs, 64 x 64), its 800 steps, seeds
+# $ARENA_SEEDS (default 0 1).
 # Each run's last validation (the whole split) goes to OUT/results.jsonl.
 set -euo pipefail
 out=${1:?usage: run.sh OUT}; mkdir -p "$out"
@@ -29,7 +30,7 @@ for seed in ${SEEDS:-0 1}; do
     summary $name "$out/$name"
   done
 done
-for seed in ${ARENA_SEEDS:-0}; do
+for seed in ${ARENA_SEEDS:-0 1}; do
   for split in True False; do
     name=arena_split${split}_s$seed
     python -m poke_jax.experiments.train --workdir "$out/$name" --config.seed=$seed \
