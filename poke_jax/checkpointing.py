@@ -124,28 +124,29 @@ def _leaf_bytes(a) -> tuple[bytes, bytes]:
   return f'{a.dtype}{a.shape}'.encode(), a.tobytes()
 
 
+def _sha256(items) -> str:
+  """Hex sha256 over (key, leaf) pairs: each key's bytes, then its leaf's (`_leaf_bytes`)."""
+  h = hashlib.sha256()
+  for key, leaf in items:
+    head, data = _leaf_bytes(leaf)
+    h.update(key + head)
+    h.update(data)
+  return h.hexdigest()
+
+
 def digest(tree) -> str:
   """sha256 of a pytree's arrays keyed by their paths (path, dtype, shape and bytes of each
   leaf, in path order): a dataclass and the nested dict it is stored as have the same
   digest, so a checkpoint can be checked without the program that saved it."""
-  h = hashlib.sha256()
   leaves = jax.tree_util.tree_flatten_with_path(to_host(tree))[0]
-  for name, leaf in sorted(((_path(k), v) for k, v in leaves), key=lambda kv: kv[0]):
-    head, data = _leaf_bytes(leaf)
-    h.update(name.encode() + head)
-    h.update(data)
-  return PATH_DIGEST + h.hexdigest()
+  named = sorted(((_path(k), v) for k, v in leaves), key=lambda kv: kv[0])
+  return PATH_DIGEST + _sha256((name.encode(), leaf) for name, leaf in named)
 
 
 def order_digest(tree) -> str:
   """sha256 of a pytree's arrays in tree order (dtype, shape and bytes of each leaf), as
   checkpoint digests without the `PATH_DIGEST` prefix are."""
-  h = hashlib.sha256()
-  for leaf in jax.tree_util.tree_leaves(to_host(tree)):
-    head, data = _leaf_bytes(leaf)
-    h.update(head)
-    h.update(data)
-  return h.hexdigest()
+  return _sha256((b'', leaf) for leaf in jax.tree_util.tree_leaves(to_host(tree)))
 
 
 def matches(tree, expected: str | None) -> bool:

@@ -5,9 +5,14 @@ import pathlib
 import subprocess
 import sys
 
+import jax
 import numpy as np
+import orbax.checkpoint as ocp
 
 from conftest import ROOT
+from poke_jax import checkpointing
+from poke_jax.configs import default
+from poke_jax.training import trainer
 
 PACKAGE = ROOT / 'poke_jax'
 
@@ -74,11 +79,6 @@ def test_planning_and_evaluation_import_nothing_from_training(tmp_path):
   """In a fresh interpreter: the planners, the closed loop and loading a trained model's
   parameters from a training checkpoint (optimizer state and all) import no optimizer, no
   trainer and no input pipeline; nor does their source, even inside functions."""
-  import jax  # pylint: disable=g-import-not-at-top
-  import orbax.checkpoint as ocp  # pylint: disable=g-import-not-at-top
-  from poke_jax import checkpointing  # pylint: disable=g-import-not-at-top
-  from poke_jax.configs import default  # pylint: disable=g-import-not-at-top
-  from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
   config = default.get_config('tiny')
   state = trainer.create_train_state(config, jax.random.PRNGKey(0))
   with ocp.CheckpointManager((tmp_path / 'checkpoints').absolute()) as manager:

@@ -154,7 +154,7 @@ class InverseModel(nn.Module):
       for layer in trunk:
         h = self.drop(nn.relu(layer(h)), deterministic=not train or self.dropout == 0)
       outputs.append(h)
-    h = jnp.concatenate(outputs, -1) if self.split_trunk else outputs[0]
+    h = jnp.concatenate(outputs, -1)
     if self.local_map:
       n = int(np.prod(self.local_map))
       h = jnp.concatenate([h, x_t[:, :n].astype(h.dtype), x_next[:, :n].astype(h.dtype)], -1)
