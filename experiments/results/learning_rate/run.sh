@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The main job's learning rate (and conv-k keypoint features) on its dataset and its 800
+# steps of 64, on 2 CPU cores (about 5 minutes a run), then the main job at 2e-3 in closed
+# loop on the 32 tasks of poker_cpu.md (about 25 minutes):
+#   bash experiments/results/learning_rate/run.sh OUT
+# The 1e-3 runs are those of split_trunk/run.sh (arena_splitTrue_s0 and _s1, the same
+# config); each run's validation (the whole split) is one JSON line in OUT/results.jsonl.
+set -euo pipefail
+out=${1:?usage: run.sh OUT}; mkdir -p "$out"
+[ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" | tail -1
+sweep() { python experiments/sweep.py --data_dir "$out/arena/data" --out "$out" "$@" \
+  | grep '^{' | tee -a "$out/results.jsonl"; }
+sweep --seeds 0 kp2:model.keypoints=2 kp3:model.keypoints=3 lr2e3:train.learning_rate=0.002
+sweep --seeds 1 lr2e3:train.learning_rate=0.002
+sweep --seeds 0 lr4e3:train.learning_rate=0.004
+# The main job at 2e-3 from a clean workdir (its own 15,000 pairs: the same as above), and
+# its closed loop beside blob.
+python -m poke_jax.experiments.train --workdir "$out/main_lr2e3" --config.train.learning_rate=0.002
+python -m poke_jax.experiments.evaluate --workdir "$out/main_lr2e3" --out "$out/eval_lr2e3" \
+  --config.eval.suites=near,far,single --config.eval.planners=greedy,blob \
+  --config.eval.num_episodes=32
+python experiments/compare_planners.py "$out/eval_lr2e3/metrics.json"
