@@ -39,6 +39,20 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   stored = json.loads((work / 'eval' / 'metrics.json').read_text())
   assert set(stored) == {'near', 'far'} and set(stored['near']) == {'greedy', 'blob'}
   assert (work / 'data').is_dir() and (work / 'pipeline.md').is_file()
+  # Two evaluations of one task set, planner by planner; another task set is refused.
+  compare = lambda *a: subprocess.run(
+      [sys.executable, str(ROOT / 'experiments' / 'compare_planners.py'), *map(str, a)],
+      cwd=ROOT, capture_output=True, text=True, timeout=300)
+  metrics_json = work / 'eval' / 'metrics.json'
+  out = compare(metrics_json, '--against', metrics_json)
+  assert out.returncode == 0, out.stderr[-3000:]
+  lines = out.stdout.splitlines()
+  assert len(lines) == 4 and all('this / other = 1.000' in l for l in lines)
+  moved = json.loads(metrics_json.read_text())
+  moved['far']['greedy']['episodes']['distance_curve'][0][0] += 0.01
+  (tmp_path / 'moved.json').write_text(json.dumps(moved))
+  out = compare(metrics_json, '--against', tmp_path / 'moved.json')
+  assert out.returncode == 1 and 'different tasks' in out.stderr.strip().splitlines()[-1]
   # Two runs evaluated together (here the same run twice): the model's planner per run.
   twin = tmp_path / 'twin'
   shutil.copytree(work, twin)

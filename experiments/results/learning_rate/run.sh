@@ -20,3 +20,6 @@ python -m poke_jax.experiments.evaluate --workdir "$out/main_lr2e3" --out "$out/
   --config.eval.suites=near,far,single --config.eval.planners=greedy,blob \
   --config.eval.num_episodes=32
 python experiments/compare_planners.py "$out/eval_lr2e3/metrics.json"
+# Greedy at 2e-3 against greedy of the main job at 1e-3, task by task (poker_cpu.md).
+python experiments/compare_planners.py "$out/eval_lr2e3/metrics.json" \
+  --against experiments/results/poker_cpu/joint_default_near_far_single.json | grep greedy
