@@ -24,6 +24,27 @@ def load(path: str) -> dict:
   return json.loads(path.read_text())
 
 
+def print_ratio(suite: str, metric: str, label: str, values, reference) -> None:
+  """One line: `label` = the ratio of the means of `values` and `reference` (the same tasks),
+  its paired interval, and on how many tasks `values` is the lower."""
+  c = metrics.paired_ratio(values, reference)
+  print(f'{suite:<12} {metric:<24} {label} = {c["ratio"]:.3f} '
+        f'[{c["ratio_ci"][0]:.3f}, {c["ratio_ci"][1]:.3f}], lower on {c["lower"]}/'
+        f'{c["tasks"]} tasks')
+
+
+def suite_metric(suite: str, metric: str) -> str:
+  return 'pose_error_deg' if suite == 'single' else metric
+
+
+def task_set(suite: str, planner: str, episodes: dict) -> tuple:
+  """What identifies an evaluation's tasks: each task's object and start distance."""
+  if 'distance_curve' not in episodes:
+    raise SystemExit(f'{suite}/{planner}: an evaluation without per-task distance '
+                     f'curves, whose tasks cannot be matched; evaluate it again')
+  return [c[0] for c in episodes['distance_curve']], episodes['object']
+
+
 def compare_runs(results: dict, other: dict, metric: str) -> None:
   """Every planner of `results` against the same planner of `other`, suite by suite."""
   for suite, by_planner in results.items():
@@ -32,18 +53,11 @@ def compare_runs(results: dict, other: dict, metric: str) -> None:
         print(f'{suite}: no {planner!r} in the other evaluation')
         continue
       mine, theirs = r['episodes'], other[suite][planner]['episodes']
-      if any('distance_curve' not in e for e in (mine, theirs)):
-        raise SystemExit(f'{suite}/{planner}: an evaluation without per-task distance '
-                         f'curves, whose tasks cannot be matched; evaluate it again')
-      start = lambda e: ([c[0] for c in e['distance_curve']], e['object'])
-      if start(mine) != start(theirs):
+      if task_set(suite, planner, mine) != task_set(suite, planner, theirs):
         raise SystemExit(f'{suite}/{planner}: the two evaluations have different tasks '
                          f'(objects or start distances differ); compare runs of one task set')
-      m = 'pose_error_deg' if suite == 'single' else metric
-      c = metrics.paired_ratio(mine[m], theirs[m])
-      print(f'{suite:<12} {m:<24} {planner}: this / other = {c["ratio"]:.3f} '
-            f'[{c["ratio_ci"][0]:.3f}, {c["ratio_ci"][1]:.3f}], lower on {c["lower"]}/'
-            f'{c["tasks"]} tasks')
+      m = suite_metric(suite, metric)
+      print_ratio(suite, m, f'{planner}: this / other', mine[m], theirs[m])
 
 
 def main():
@@ -61,15 +75,12 @@ def main():
     if args.reference not in by_planner:
       print(f'{suite}: no {args.reference!r} planner to compare with')
       continue
-    metric = 'pose_error_deg' if suite == 'single' else args.metric
+    metric = suite_metric(suite, args.metric)
     reference = by_planner[args.reference]['episodes'][metric]
     for planner, r in by_planner.items():
-      if planner == args.reference:
-        continue
-      c = metrics.paired_ratio(r['episodes'][metric], reference)
-      print(f'{suite:<12} {metric:<24} {planner} / {args.reference} = {c["ratio"]:.3f} '
-            f'[{c["ratio_ci"][0]:.3f}, {c["ratio_ci"][1]:.3f}], lower on {c["lower"]}/'
-            f'{c["tasks"]} tasks')
+      if planner != args.reference:
+        print_ratio(suite, metric, f'{planner} / {args.reference}', r['episodes'][metric],
+                    reference)
 
 
 if __name__ == '__main__':
