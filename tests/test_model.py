@@ -1,4 +1,4 @@
-"""Model options and augmentation: the mirror's geometry and labels, keypoints, local heads."""
+"""Model options and augmentation: the symmetries' geometry and labels, keypoints, local heads."""
 
 import jax
 import jax.numpy as jnp
@@ -7,6 +7,7 @@ import pytest
 
 from poke_jax.configs import default
 from poke_jax.data import labels
+from poke_jax.data import symmetry
 from poke_jax.models import losses
 from poke_jax.models import networks
 from poke_jax.models import poke_model
@@ -14,23 +15,28 @@ from poke_jax.training import augment
 from poke_jax.training import trainer
 
 
-def test_mirrored_columns_see_the_mirrored_table(world):
-  """The premise of the mirror augmentation: pixel (r, c) and (r, W - 1 - c) look at table
-  points (x, y) and (-x, y)."""
+def test_the_squares_symmetries_see_the_moved_table(world):
+  """The premise of the augmentations: under the mirror in x (columns reversed), the
+  mirror in y (rows reversed) and the swap of x and y (the anti-transpose), a pixel looks
+  at the table point that the symmetry moves its own to."""
   origins, dirs = world.renderer.pixel_rays(world.renderer.default_params())
   h, w = world.renderer.height, world.renderer.width
   origins, dirs = np.asarray(origins).reshape(h, w, 3), np.asarray(dirs).reshape(h, w, 3)
   hit = origins + (-origins[..., 2] / dirs[..., 2])[..., None] * dirs
-  np.testing.assert_allclose(hit[:, ::-1, 0], -hit[:, :, 0], atol=1e-5)
-  np.testing.assert_allclose(hit[:, ::-1, 1], hit[:, :, 1], atol=1e-5)
+  x, y = hit[..., 0], hit[..., 1]
+  np.testing.assert_allclose(x[:, ::-1], -x, atol=1e-5)
+  np.testing.assert_allclose(y[:, ::-1], y, atol=1e-5)
+  np.testing.assert_allclose(x[::-1], x, atol=1e-5)
+  np.testing.assert_allclose(y[::-1], -y, atol=1e-5)
+  anti = lambda a: a[::-1, ::-1].T
+  np.testing.assert_allclose(anti(x), y, atol=1e-5)
+  np.testing.assert_allclose(anti(y), x, atol=1e-5)
 
 
-def test_mirror_flips_images_and_relabels_consistently():
-  config = default.get_config('default')
+def _random_batch(config, n=64, seed=0):
   bins = labels.Bins.from_config(config)
   size = config.render.height
-  rng = np.random.default_rng(0)
-  n = 64
+  rng = np.random.default_rng(seed)
   pixel = rng.uniform(0, size - 1, (n, 2)).astype(np.float32)
   theta = rng.uniform(0, 2 * np.pi, n).astype(np.float32)
   batch = dict(
@@ -41,21 +47,70 @@ def test_mirror_flips_images_and_relabels_consistently():
       length_bin=rng.integers(0, bins.length_bins + 1, n).astype(np.int32),
       poke=np.stack([rng.uniform(-0.3, 0.3, n), rng.uniform(-0.3, 0.3, n), theta,
                      rng.uniform(0.04, 0.12, n)], -1).astype(np.float32))
-  out = jax.tree_util.tree_map(np.asarray, augment.mirror(batch, jax.random.key(0), config))
-  flipped = np.any(out['image_before'] != batch['image_before'], axis=(1, 2, 3))
-  assert 0 < flipped.sum() < n
-  f, k = flipped, ~flipped
-  for name in batch:
-    np.testing.assert_array_equal(out[name][k], batch[name][k])
-  np.testing.assert_array_equal(out['image_before'][f], batch['image_before'][f][:, :, ::-1])
-  np.testing.assert_array_equal(out['image_after'][f], batch['image_after'][f][:, :, ::-1])
-  mirrored_pixel = np.stack([pixel[:, 0], size - 1 - pixel[:, 1]], -1)
-  np.testing.assert_array_equal(out['location_bin'][f], np.asarray(
-      labels.location_bin(bins, mirrored_pixel, size, size))[f])
-  np.testing.assert_array_equal(out['angle_bin'][f], np.asarray(
-      labels.angle_bin(bins, np.pi - theta))[f])
-  np.testing.assert_allclose(out['poke'][f][:, 0], -batch['poke'][f][:, 0])
+  return batch, pixel, theta, bins
+
+
+@pytest.mark.parametrize('kind,count', [('mirror', 2), ('flips', 4), ('dihedral', 8)])
+def test_symmetries_move_images_and_labels_together(kind, count):
+  """Each augmented pair shows one of the kind's symmetries of its images (found by
+  comparing them with all 8), and its bins and poke are those that the same symmetry
+  gives the poke's pixel and angle, computed here from the geometry."""
+  config = default.get_config('default')
+  batch, pixel, theta, bins = _random_batch(config)
+  size = config.render.height
+  out = jax.tree_util.tree_map(np.asarray, augment.symmetries(
+      batch, jax.random.key(0), config, kind))
+  x, y, length = batch['poke'][:, 0], batch['poke'][:, 1], batch['poke'][:, 3]
+  r, c = pixel[:, 0], pixel[:, 1]
+  last = size - 1
+  # Symmetry (swap, mirror x, mirror y): image, pixel, poke point and angle, in that order.
+  candidates = {}
+  for swap in (False, True):
+    for fx in (False, True):
+      for fy in (False, True):
+        im = lambda a, s=swap, fx=fx, fy=fy: (
+            (lambda b: b[:, ::-1] if fy else b)(
+                (lambda b: b[:, :, ::-1] if fx else b)(
+                    np.swapaxes(a[:, ::-1, ::-1], 1, 2) if s else a)))
+        pr, pc, px, py, t = (last - c, last - r, y, x, np.pi / 2 - theta) if swap else (
+            r, c, x, y, theta)
+        if fx:
+          pc, px, t = last - pc, -px, np.pi - t
+        if fy:
+          pr, py, t = last - pr, -py, -t
+        candidates[(swap, fx, fy)] = (im, np.stack([pr, pc], -1), px, py, t)
+  seen = set()
+  for i in range(len(pixel)):
+    match = [key for key, (im, *_) in candidates.items()
+             if np.array_equal(out['image_before'][i], im(batch['image_before'][i:i + 1])[0])]
+    assert len(match) == 1
+    im, pix, px, py, t = candidates[match[0]]
+    seen.add(match[0])
+    np.testing.assert_array_equal(out['image_after'][i], im(batch['image_after'][i:i + 1])[0])
+    assert out['location_bin'][i] == labels.location_bin(bins, pix[i], size, size)
+    assert out['angle_bin'][i] == labels.angle_bin(bins, t[i])
+    np.testing.assert_allclose(out['poke'][i], [px[i], py[i], t[i], length[i]], atol=1e-5)
+  assert len(seen) == count
   np.testing.assert_array_equal(out['length_bin'], batch['length_bin'])
+
+
+def test_augmentations_that_need_a_top_down_square_view_refuse_others():
+  config = default.get_config('default')
+  with config.unlocked():
+    config.train.augment = 'flips'
+    config.render.camera = 'kinect_oblique'
+  with pytest.raises(ValueError, match='top-down camera'):
+    augment.check(config)
+  with config.unlocked():
+    config.train.augment = 'dihedral'
+    config.render.camera = 'kinect'
+    config.render.width = 96
+  with pytest.raises(ValueError, match='square images'):
+    augment.check(config)
+  with config.unlocked():
+    config.train.augment = 'rotate'
+  with pytest.raises(ValueError, match="unknown train.augment 'rotate'"):
+    augment.check(config)
 
 
 def test_keypoints_find_a_peak():
@@ -181,3 +236,83 @@ def test_model_spec_holds_what_the_model_reads():
     config.model.local_heads, config.model.feature_dim = True, 8
   with pytest.raises(ValueError, match='local_heads needs model.feature_dim=0'):
     networks.make_model(config)
+
+
+def test_decoding_over_the_dihedral_views_is_equivariant():
+  """Greedy decoding with `views='dihedral'` averages each head over the 8 moved views, so
+  that moving the pair by a symmetry moves its decoded distributions with it exactly;
+  `views='none'` is the plain decoding (the location head's softmax)."""
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.model.feature_dim = 0
+    config.model.local_heads = True
+  model = networks.make_model(config)
+  params = networks.init_params(model, jax.random.PRNGKey(3))
+  rng = np.random.default_rng(0)     # Random images: no symmetric ties between bins.
+  size = config.render.height
+  before, after = (rng.integers(0, 256, (3, size, size, 3), dtype=np.uint8) for _ in range(2))
+  decode = lambda a, b, views: model.apply({'params': params}, a, b, views=views,
+                                           method=poke_model.PokeModel.decode)
+  _, (plain, _, _) = decode(before, after, 'none')
+  h = model.apply({'params': params}, *model.apply(
+      {'params': params}, before, after, method=poke_model.PokeModel.encode_pair),
+      method=poke_model.PokeModel.inverse_hidden)
+  np.testing.assert_allclose(plain, jax.nn.softmax(model.apply(
+      {'params': params}, h, method=poke_model.PokeModel.location_logits)), rtol=1e-5)
+  (loc, ang, length), probs = decode(before, after, 'dihedral')
+  g, a = config.data.location_grid, config.data.angle_bins
+  loc_perm, ang_perm = symmetry.permutations('dihedral', g, a)
+  for e, element in enumerate(symmetry.elements('dihedral')):
+    moved_before, moved_after = before, after
+    for generator in element:
+      moved_before = symmetry.images(moved_before, generator)
+      moved_after = symmetry.images(moved_after, generator)
+    (m_loc, m_ang, m_len), m_probs = decode(moved_before, moved_after, 'dihedral')
+    np.testing.assert_allclose(np.asarray(m_probs[0])[:, loc_perm[e]], probs[0],
+                               rtol=1e-4, atol=1e-7)
+    np.testing.assert_array_equal(m_loc, loc_perm[e][loc])
+    np.testing.assert_allclose(np.asarray(m_probs[1])[:, ang_perm[e]], probs[1],
+                               rtol=1e-4, atol=1e-7)
+    np.testing.assert_array_equal(m_ang, ang_perm[e][ang])
+    np.testing.assert_allclose(m_probs[2], probs[2], rtol=1e-4, atol=1e-7)
+    np.testing.assert_array_equal(m_len, length)
+
+
+def test_location_map_adds_a_cell_logit_to_every_bin_of_its_cell():
+  """`model.location_map`: the location logits are the dense head's plus one logit per
+  conv5 cell, the same for every bin whose centre lies in that cell; and it needs the
+  local heads' maps."""
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.model.feature_dim = 0
+    config.model.local_heads = True
+    config.model.location_map = True
+  model = networks.make_model(config)
+  params = networks.init_params(model, jax.random.PRNGKey(0))
+  batch = networks.example_batch(poke_model.ModelSpec.from_config(config), 2)
+  rng = np.random.default_rng(0)
+  before = rng.integers(0, 256, batch['image_before'].shape, dtype=np.uint8)
+  after = rng.integers(0, 256, batch['image_after'].shape, dtype=np.uint8)
+  apply = lambda method, *args: model.apply({'params': params}, *args, method=method)
+  h = apply(poke_model.PokeModel.inverse_hidden,
+            *apply(poke_model.PokeModel.encode_pair, before, after))
+  logits = np.asarray(apply(poke_model.PokeModel.location_logits, h))
+  dense_only = jax.tree_util.tree_map(lambda x: x, params)
+  for name in list(dense_only['inverse']):
+    if name.startswith('map_head'):
+      dense_only['inverse'][name] = jax.tree_util.tree_map(jnp.zeros_like,
+                                                           dense_only['inverse'][name])
+  dense = np.asarray(model.apply({'params': dense_only}, h,
+                                 method=poke_model.PokeModel.location_logits))
+  extra = (logits - dense).reshape(2, 20, 20)
+  mh = poke_model.ModelSpec.from_config(config).feature_map_shape[0]
+  cell = (np.arange(20) * 2 + 1) * mh // 40
+  for r in range(20):
+    for c in range(20):
+      same = (cell == cell[r])[:, None] & (cell == cell[c])[None, :]
+      np.testing.assert_allclose(extra[:, same] - extra[:, r, c][:, None], 0.0, atol=1e-6)
+  assert np.ptp(extra) > 0
+  with config.unlocked():
+    config.model.local_heads = False
+  with pytest.raises(ValueError, match='location_map needs model.local_heads'):
+    poke_model.ModelSpec.from_config(config)

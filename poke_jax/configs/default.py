@@ -108,6 +108,9 @@ def model_config() -> ml_collections.ConfigDict:
       # top-1 14% against 50%, angle 35% against 47%, no-poke recall 0% against 81%, seed
       # 0; experiments/results/design_choices.md).
       split_trunk=True,
+      # Location logits also from a small convolution over both conv5 maps, cell by cell
+      # (needs local_heads): evidence that does not depend on how far the object moved.
+      location_map=False,
       forward_hidden=1024,
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
       dropout=0.0,                  # On the inverse model's hidden units, in training.
@@ -128,7 +131,9 @@ def train_config() -> ml_collections.ConfigDict:
       schedule='cosine',            # 'cosine' or 'constant' (after warmup).
       grad_clip=1.0,
       weight_decay=0.0,             # AdamW's decoupled decay on kernels (0: Adam).
-      augment='none',               # 'none' or 'mirror' (training/augment.py).
+      augment='none',               # A group of the arena's symmetries moving each pair:
+                                    # 'none', 'mirror', 'flips' or 'dihedral'
+                                    # (data/symmetry.py, training/augment.py).
       log_every=50,
       eval_every=500,
       eval_batch_size=64,
@@ -166,6 +171,10 @@ def eval_config() -> ml_collections.ConfigDict:
       oracle_gain=0.8,
       blob_stop=0.01,
       forward_search=dict(num_samples=48, num_uniform=16, temperature=1.0),
+      # Greedy's decoding over the pair's views moved by a group of the arena's symmetries
+      # ('none', 'mirror', 'flips' or 'dihedral'; poke_jax/data/symmetry.py), each head's
+      # distribution the mean of the views'.
+      symmetry='none',
       filmstrips=2,                 # Episodes drawn per suite and planner.
       # An optional short evaluation ending `python -m poke_jax.experiments.train` (0
       # episodes: none, the default: its XLA compiles alone take about 2 minutes on 2 CPU

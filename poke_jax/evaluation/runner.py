@@ -25,6 +25,7 @@ import ml_collections
 import numpy as np
 
 from poke_jax import viz
+from poke_jax.data import symmetry
 from poke_jax.evaluation import figures
 from poke_jax.evaluation import metrics as metrics_lib
 from poke_jax.planning import episodes
@@ -102,6 +103,7 @@ def validate(config, suites: Sequence[str], planners: Sequence[str]) -> None:
       raise ValueError(f'unknown planner {p!r}: choose from {", ".join(planners_lib.PLANNERS)}')
   if config.eval.max_pokes <= 0:
     raise ValueError(f'eval.max_pokes={config.eval.max_pokes} must be positive')
+  symmetry.check(config.eval.get('symmetry', 'none'), config, 'eval.symmetry')
 
 
 def _threads(num_pools: int) -> int:

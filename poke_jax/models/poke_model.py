@@ -32,6 +32,8 @@ import jax.numpy as jnp
 import ml_collections
 import numpy as np
 
+from poke_jax.data import symmetry
+
 
 class Encoder(nn.Module):
   """AlexNet's five convolutions (scaled by the config) and an optional projection."""
@@ -124,6 +126,12 @@ class InverseModel(nn.Module):
   # The angle and length heads read a trunk of their own beside the location head's: on
   # one shared trunk the 400-way location head takes the capacity the length head needs.
   split_trunk: bool = False
+  # The location logits also get a map of logits over the `local_map` cells, computed by
+  # convolutions over both images' maps stacked cell by cell (needs `local_map`): local
+  # evidence ("an object stood here before and is gone after") that holds whatever the
+  # distance the object moved, where the dense trunk sees only pairs as far apart as one
+  # poke moves an object.
+  location_map: bool = False
 
   def setup(self):
     self.trunk = [nn.Dense(self.hidden, dtype=self.dtype), nn.Dense(self.hidden, dtype=self.dtype)]
@@ -132,6 +140,11 @@ class InverseModel(nn.Module):
                          nn.Dense(self.hidden, dtype=self.dtype)]
     self.drop = nn.Dropout(self.dropout)
     self.location_head = nn.Dense(self.num_locations, dtype=self.dtype)
+    if self.location_map:
+      if not self.local_map:
+        raise ValueError('model.location_map needs model.local_heads (the maps it reads)')
+      self.map_head = [nn.Conv(self.hidden // 8, (3, 3), padding='SAME', dtype=self.dtype),
+                       nn.Conv(1, (1, 1), dtype=self.dtype)]
     self.angle_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
                        nn.Dense(self.num_angles, dtype=self.dtype)]
     self.length_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
@@ -160,14 +173,26 @@ class InverseModel(nn.Module):
       h = jnp.concatenate([h, x_t[:, :n].astype(h.dtype), x_next[:, :n].astype(h.dtype)], -1)
     return h
 
+  def _maps(self, h):
+    """Both images' maps from `h`: [B, 2, H, W, C]."""
+    mh, mw, c = self.local_map
+    return h[:, self._trunks_width:].reshape(-1, 2, mh, mw, c)
+
+  def _cells(self):
+    """The map row and column [grid] of each location grid row and column."""
+    mh, mw, _ = self.local_map
+    index = jnp.arange(self.grid)
+    return (index * 2 + 1) * mh // (2 * self.grid), (index * 2 + 1) * mw // (2 * self.grid)
+
   def _local(self, h, location):
     """Both maps' 3 x 3 cells around each location bin's cell, flattened: [B, 18 C]."""
-    mh, mw, c = self.local_map
-    maps = h[:, self._trunks_width:].reshape(-1, 2, mh, mw, c)
+    mh, mw, _ = self.local_map
+    maps = self._maps(h)
     row, col = jnp.divmod(location, self.grid)
+    cell_rows, cell_cols = self._cells()
     offsets = jnp.arange(-1, 2)
-    rows = jnp.clip((row[:, None] * 2 + 1) * mh // (2 * self.grid) + offsets, 0, mh - 1)
-    cols = jnp.clip((col[:, None] * 2 + 1) * mw // (2 * self.grid) + offsets, 0, mw - 1)
+    rows = jnp.clip(cell_rows[row][:, None] + offsets, 0, mh - 1)
+    cols = jnp.clip(cell_cols[col][:, None] + offsets, 0, mw - 1)
     window = jax.vmap(lambda m, r, k: m[:, r][:, :, k])(maps, rows, cols)
     return window.reshape(window.shape[0], -1)
 
@@ -180,7 +205,15 @@ class InverseModel(nn.Module):
     return jnp.concatenate([trunk, onehot, self._local(h, location)], -1)
 
   def location_logits(self, h):
-    return self.location_head(h[:, :self.hidden])   # The trunk's part of h.
+    logits = self.location_head(h[:, :self.hidden])   # The trunk's part of h.
+    if not self.location_map:
+      return logits
+    maps = self._maps(h)
+    x = jnp.concatenate([maps[:, 0], maps[:, 1]], -1)    # [B, H, W, 2C]
+    cell_logits = self.map_head[1](nn.relu(self.map_head[0](x)))[..., 0]
+    rows, cols = self._cells()
+    per_bin = cell_logits[:, rows][:, :, cols]           # [B, grid, grid]
+    return logits + per_bin.reshape(per_bin.shape[0], -1).astype(logits.dtype)
 
   def angle_logits(self, h, location):
     onehot = jax.nn.one_hot(location, self.num_locations, dtype=h.dtype)
@@ -237,11 +270,14 @@ class ModelSpec:
   dropout: float = 0.0                  # On the inverse trunk's hidden units, in training.
   pool: str = 'slices'                  # `max_pool`'s implementation.
   split_trunk: bool = False             # Angle and length heads on a trunk of their own.
+  location_map: bool = False            # Location logits also from convolutions of the maps.
 
   def __post_init__(self):
     if self.local_heads and self.feature_dim:
       raise ValueError('model.local_heads needs model.feature_dim=0 (the heads read the '
                        'flattened conv5 map that x_t then is)')
+    if self.location_map and not self.local_heads:
+      raise ValueError('model.location_map needs model.local_heads (it reads the same maps)')
     if self.pool not in POOLS:
       raise ValueError(f'model.pool={self.pool!r}: choose one of {POOLS}')
 
@@ -250,7 +286,8 @@ class ModelSpec:
     """The spec of `config`'s model (its `model`, `data` bins, `render` size and `sim`
     ranges); the optional fields keep their defaults where a run's config lacks them."""
     m, e = config.model, config.model.encoder
-    optional = {k: m[k] for k in ('keypoints', 'local_heads', 'dropout', 'pool', 'split_trunk')
+    optional = {k: m[k] for k in ('keypoints', 'local_heads', 'dropout', 'pool', 'split_trunk',
+                                  'location_map')
                 if k in m}
     return cls(image_size=(int(config.render.height), int(config.render.width)),
                location_grid=int(config.data.location_grid),
@@ -299,7 +336,7 @@ class PokeModel(nn.Module):
     self.inverse = InverseModel(c.location_grid ** 2, c.angle_bins, c.length_bins + 1,
                                 c.inverse_hidden, dtype, c.dropout,
                                 c.feature_map_shape if c.local_heads else (), c.location_grid,
-                                c.split_trunk)
+                                c.split_trunk, c.location_map)
     self.forward_model = ForwardModel(c.forward_hidden, dtype)
 
   def encode_pair(self, before, after):
@@ -314,35 +351,63 @@ class PokeModel(nn.Module):
     logits = self.inverse(x_t, x_next, location, angle, train)
     return x_t, x_next, self.forward_model(x_t, u), logits
 
-  def decode(self, before, goal, key=None, temperature: float = 1.0):
+  def decode(self, before, goal, key=None, temperature: float = 1.0, views: str = 'none'):
     """Inverse-model inference: bins decoded in order, and their distributions.
 
     Most likely bins where `key` is None, else sampled at `temperature`. The most likely
     length is 'no poke' when its probability is at least 1/2, else the most likely of
     the executable lengths: whether to poke is a yes-or-no question, which an argmax
     over all 11 classes would answer 'no' whenever the poke's length is uncertain (ten
-    lengths of 8% each lose to a no-poke of 20%). Returns ((location, angle, length)
+    lengths of 8% each lose to a no-poke of 20%).
+
+    `views` names a group of the arena's symmetries (`poke_jax.data.symmetry`; 'none':
+    the images as they are): the pair is also seen moved by each of the group's elements,
+    all views in one batch, and each head's distribution is the mean over the views of
+    theirs, mapped back onto the unmoved bins; a head is conditioned in every view on
+    the bins decoded before it, moved into that view. Returns ((location, angle, length)
     bins [B], (location, angle, length) probabilities).
     """
-    x_t, x_next = self.encode_pair(before, goal)
+    elements = symmetry.elements(views)
+    n, b = len(elements), before.shape[0]
+    c = self.spec
+    loc_perm, ang_perm = (jnp.asarray(p) for p in symmetry.permutations(
+        views, c.location_grid, c.angle_bins))
+
+    def moved(images):
+      out = []
+      for element in elements:
+        x = images
+        for generator in element:
+          x = symmetry.images(x, generator)
+        out.append(x)
+      return jnp.concatenate(out, 0)
+
+    x_t, x_next = self.encode_pair(moved(before), moved(goal))
     h = self.inverse.hidden_state(x_t, x_next)
     keys = (None,) * 3 if key is None else tuple(jax.random.split(key, 3))
 
-    def pick(logits, k):
-      if k is None:
-        return jnp.argmax(logits, -1)
-      return jax.random.categorical(k, logits / temperature)
+    def mean_probs(logits, perm=None):
+      """Mean over the views of softmax(logits) [n B, K], in the unmoved bins: [B, K]."""
+      p = jax.nn.softmax(logits.astype(jnp.float32), -1).reshape(n, b, -1)
+      if perm is not None:
+        p = jnp.take_along_axis(p, jnp.broadcast_to(perm[:, None], p.shape), -1)
+      return jnp.mean(p, 0)
 
-    loc_logits = self.inverse.location_logits(h)
-    loc = pick(loc_logits, keys[0])
-    ang_logits = self.inverse.angle_logits(h, loc)
-    ang = pick(ang_logits, keys[1])
-    len_logits = self.inverse.length_logits(h, loc, ang)
-    length = (most_likely_length(len_logits) if keys[2] is None
-              else pick(len_logits, keys[2]))
-    probs = tuple(jax.nn.softmax(l.astype(jnp.float32), -1)
-                  for l in (loc_logits, ang_logits, len_logits))
-    return (loc, ang, length), probs
+    def pick(probs, k):
+      if k is None:
+        return jnp.argmax(probs, -1)
+      return jax.random.categorical(k, jnp.log(probs) / temperature)
+
+    in_views = lambda bins, perm: perm[:, bins].reshape(-1)     # [B] -> [n B], moved.
+    loc_probs = mean_probs(self.inverse.location_logits(h), loc_perm)
+    loc = pick(loc_probs, keys[0])
+    ang_probs = mean_probs(self.inverse.angle_logits(h, in_views(loc, loc_perm)), ang_perm)
+    ang = pick(ang_probs, keys[1])
+    len_probs = mean_probs(self.inverse.length_logits(
+        h, in_views(loc, loc_perm), in_views(ang, ang_perm)))
+    length = (most_likely_length(jnp.log(len_probs)) if keys[2] is None
+              else pick(len_probs, keys[2]))
+    return (loc, ang, length), (loc_probs, ang_probs, len_probs)
 
   # Pieces for planners (`model.apply(variables, ..., method=PokeModel.encode)` etc.).
 

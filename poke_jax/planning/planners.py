@@ -4,6 +4,9 @@ Every jittable planner is a pure function `planner(params, obs, key) -> (action,
 with `action` a poke [x, y, theta, length] and `params` the model's parameters (unused by
 `random` and `oracle`), so that one compiled episode serves any checkpoint:
   greedy:         the paper's: the inverse model's decoded poke; stops on 'no poke'.
+                  With `eval.symmetry` (a group of the arena's symmetries, default
+                  'none') it decodes the mean of the inverse model's distributions over
+                  the pair's moved views (`PokeModel.decode`'s `views`).
   forward_search: candidate pokes sampled from the inverse model's distributions plus
                   uniform ones, scored by the forward model (L1 between predicted features
                   and the goal image's); stops when the inverse model, decoded
@@ -28,6 +31,7 @@ import ml_collections
 from flax import struct
 
 from poke_jax.data import labels
+from poke_jax.data import symmetry
 from poke_jax.models import losses
 from poke_jax.models import networks
 from poke_jax.models import poke_model
@@ -138,10 +142,13 @@ def make_planner(name: str, world: world_lib.PokeWorld,
   push_time = config.sim.push_steps * float(world.mj_model.opt.timestep)
   apply = lambda params, method, *args: model.apply({'params': params}, *args, method=method)
 
+  views = symmetry.check(config.eval.get('symmetry', 'none'), config, 'eval.symmetry')
+
   def greedy(params, obs, key):
     del key
-    (loc, ang, length), _ = apply(params, poke_model.PokeModel.decode,
-                                  obs.frame.rgb[None], obs.goal_rgb[None])
+    (loc, ang, length), _ = model.apply({'params': params}, obs.frame.rgb[None],
+                                        obs.goal_rgb[None], views=views,
+                                        method=poke_model.PokeModel.decode)
     action = bins_to_action(world, bins, obs.frame, loc[0], ang[0], length[0])
     return action, length[0] == bins.no_poke
 

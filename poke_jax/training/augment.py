@@ -1,12 +1,11 @@
 """Label-consistent data augmentation for poke pairs, applied inside the jitted train step.
 
-Mirror: the Kinect camera sits on the arena's plane of symmetry x = 0 and its image x-axis
-is the world's x-axis, so flipping both images left-right shows the world mirrored in x.
-The poke mirrors with it: (x, y, theta, l) -> (-x, y, pi - theta, l), its location bin's
-column c -> grid - 1 - c, its angle bin that of pi - theta; the length (and 'no poke')
-is unchanged. A mirrored scene is one the simulator could have made, except that the sun
-then shines from the other side (shadows fall the other way), which both images share.
-Each pair is mirrored with probability 1/2, by the step's key.
+`train.augment` names a group of the square arena's symmetries (`poke_jax.data.symmetry`:
+'none', 'mirror', 'flips' or 'dihedral'); each of the group's generators moves a pair
+(both images, its location and angle bins and its real poke) with probability 1/2, drawn
+per pair from the step's key, so that every element of the group is equally likely. A
+moved pair shows a scene the simulator could have made, seen by the same camera, except
+for the light's and the wood grain's direction.
 """
 
 from __future__ import annotations
@@ -15,41 +14,48 @@ import jax
 import jax.numpy as jnp
 import ml_collections
 
-from poke_jax.data import labels
+from poke_jax.data import symmetry
+
+KINDS = tuple(symmetry.GROUPS)
+
+
+def _moved(batch: dict, generator: str, config: ml_collections.ConfigDict) -> dict:
+  """The pair fields of `batch` under one generator of the square's symmetries."""
+  return dict(image_before=symmetry.images(batch['image_before'], generator),
+              image_after=symmetry.images(batch['image_after'], generator),
+              location_bin=symmetry.location_bins(batch['location_bin'], generator,
+                                                  config.data.location_grid),
+              angle_bin=symmetry.angle_bins(batch['angle_bin'], generator,
+                                            config.data.angle_bins),
+              poke=symmetry.pokes(batch['poke'], generator))
+
+
+def symmetries(batch: dict, key: jax.Array, config: ml_collections.ConfigDict,
+               kind: str) -> dict:
+  """`batch` with each pair moved by a random element of the group `kind`: each of its
+  generators (applied in the group's order) taken with probability 1/2, per pair."""
+  out = dict(batch)
+  generators = symmetry.GROUPS[kind]
+  for generator, k in zip(generators, jax.random.split(key, max(len(generators), 1))):
+    pick = jax.random.bernoulli(k, 0.5, batch['location_bin'].shape)
+    for name, value in _moved(out, generator, config).items():
+      where = pick.reshape(pick.shape + (1,) * (value.ndim - 1))
+      out[name] = jnp.where(where, value, out[name]).astype(batch[name].dtype)
+  return out
 
 
 def mirror(batch: dict, key: jax.Array, config: ml_collections.ConfigDict) -> dict:
   """Mirrors a random half of `batch`'s pairs in x (images, bins and the real poke)."""
-  flip = jax.random.bernoulli(key, 0.5, batch['location_bin'].shape)
-  bins = labels.Bins.from_config(config)
-  g = bins.location_grid
-  row, col = jnp.divmod(batch['location_bin'], g)
-  poke = batch['poke']
-  mirrored_poke = jnp.stack([-poke[:, 0], poke[:, 1], jnp.pi - poke[:, 2], poke[:, 3]], -1)
-  mirrored = dict(
-      image_before=batch['image_before'][:, :, ::-1],
-      image_after=batch['image_after'][:, :, ::-1],
-      location_bin=row * g + (g - 1 - col),
-      angle_bin=labels.angle_bin(bins, jnp.pi - poke[:, 2]),
-      poke=mirrored_poke)
-  out = dict(batch)
-  for name, value in mirrored.items():
-    pick = flip.reshape(flip.shape + (1,) * (value.ndim - 1))
-    out[name] = jnp.where(pick, value, batch[name]).astype(batch[name].dtype)
-  return out
-
-
-KINDS = ('none', 'mirror')
+  return symmetries(batch, key, config, 'mirror')
 
 
 def check(config: ml_collections.ConfigDict) -> str:
-  """`train.augment`, or ValueError naming it if it is not one of KINDS."""
-  kind = config.train.get('augment', 'none')
-  if kind not in KINDS:
-    raise ValueError(f'unknown train.augment {kind!r}: choose {" or ".join(KINDS)}')
-  return kind
+  """`train.augment`, or ValueError naming the problem if it is not one of KINDS or needs a
+  view that the config's camera, image size or angle bins do not give."""
+  return symmetry.check(config.train.get('augment', 'none'), config, 'train.augment')
 
 
 def apply(batch: dict, key: jax.Array, config: ml_collections.ConfigDict) -> dict:
   """The augmentation `train.augment` names (one of KINDS)."""
-  return mirror(batch, key, config) if check(config) == 'mirror' else batch
+  kind = check(config)
+  return batch if kind == 'none' else symmetries(batch, key, config, kind)

@@ -1,0 +1,69 @@
+"""Open-loop accuracy of the inverse model's greedy decoding, with and without symmetry views.
+
+  python experiments/decode_accuracy.py --views none,flips,dihedral [--split validation] RUN...
+
+For each training run (a workdir) and each group of `--views` (`eval.symmetry`'s values),
+decodes every pair of the run's dataset split as the greedy planner does
+(`PokeModel.decode`: location, then angle given it, then length given both) and prints
+one JSON line: the decoded location's top-1 and its share within one bin of the label
+(the 3 x 3 bins around it), the decoded angle's top-1 (decoded at the decoded location,
+not the label's), the length's top-1 (*no poke* included), and no-poke recall and false
+(pairs decoded as *no poke* among the no-poke pairs and among the others). Unlike
+training's validation figures, nothing is teacher-forced.
+"""
+
+import argparse
+import json
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from poke_jax.data import dataset
+from poke_jax.evaluation import checkpoints
+from poke_jax.models import networks
+from poke_jax.models import poke_model
+from poke_jax.training import input_pipeline
+
+
+def decode_split(config, params, data: dict, views: str, batch: int = 64) -> dict:
+  model = networks.make_model(config)
+  decode = jax.jit(lambda p, a, b: model.apply({'params': p}, a, b, views=views,
+                                               method=poke_model.PokeModel.decode)[0])
+  n = len(data['location_bin'])
+  out = [decode(params, data['image_before'][i:i + batch], data['image_after'][i:i + batch])
+         for i in range(0, n, batch)]
+  loc, ang, length = (np.concatenate([np.asarray(o[k]) for o in out]) for k in range(3))
+  g = config.data.location_grid
+  true_loc, true_ang, true_len = data['location_bin'], data['angle_bin'], data['length_bin']
+  near = np.maximum(np.abs(loc // g - true_loc // g), np.abs(loc % g - true_loc % g)) <= 1
+  no_poke = config.data.length_bins
+  stop, is_stop = length == no_poke, true_len == no_poke
+  return dict(pairs=int(n), location_acc=float(np.mean(loc == true_loc)),
+              location_within_1=float(np.mean(near)),
+              angle_acc=float(np.mean(ang == true_ang)),
+              length_acc=float(np.mean(length == true_len)),
+              no_poke_recall=float(np.mean(stop[is_stop])),
+              no_poke_false=float(np.mean(stop[~is_stop])))
+
+
+def main():
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument('runs', nargs='+')
+  parser.add_argument('--views', default='none,dihedral')
+  parser.add_argument('--split', default='validation')
+  args = parser.parse_args()
+  for run in args.runs:
+    config = checkpoints.load_config(run)
+    params, step = checkpoints.load_params(config, run)
+    data_dir = config.train.data_dir or str(pathlib.Path(run) / 'data')
+    data = input_pipeline.read_all(dataset.load(data_dir)[args.split])
+    for views in args.views.split(','):
+      figures = decode_split(config, params, data, views)
+      print(json.dumps(dict(run=run, step=step, split=args.split, views=views, **figures)),
+            flush=True)
+
+
+if __name__ == '__main__':
+  main()
