@@ -7,7 +7,9 @@ For every suite and every other planner: the ratio of its mean to the reference'
 a paired bootstrap 95% interval over tasks (`metrics.paired_ratio`), and on how many
 tasks it ends below the reference. The `single` suite is compared on pose error. With
 --against, the reference of every planner is the same planner in another evaluation of
-the same tasks (two models, say, evaluated apart), which must match task for task.
+the same tasks (two models, say, evaluated apart), which must match task for task; where
+the evaluation lacks the --reference planner and the other has it, every planner is also
+compared with the other's (greedy of a new model against blob, evaluated once).
 """
 
 import argparse
@@ -45,19 +47,26 @@ def task_set(suite: str, planner: str, episodes: dict) -> tuple:
   return [c[0] for c in episodes['distance_curve']], episodes['object']
 
 
-def compare_runs(results: dict, other: dict, metric: str) -> None:
-  """Every planner of `results` against the same planner of `other`, suite by suite."""
+def compare_runs(results: dict, other: dict, metric: str, reference: str) -> None:
+  """Every planner of `results` against the same planner of `other`, suite by suite, and
+  against `other`'s `reference` planner where `results` has none of its own."""
   for suite, by_planner in results.items():
     for planner, r in by_planner.items():
-      if planner not in other.get(suite, {}):
-        print(f'{suite}: no {planner!r} in the other evaluation')
-        continue
-      mine, theirs = r['episodes'], other[suite][planner]['episodes']
-      if task_set(suite, planner, mine) != task_set(suite, planner, theirs):
-        raise SystemExit(f'{suite}/{planner}: the two evaluations have different tasks '
-                         f'(objects or start distances differ); compare runs of one task set')
       m = suite_metric(suite, metric)
-      print_ratio(suite, m, f'{planner}: this / other', mine[m], theirs[m])
+      mine = r['episodes']
+      pairs = [(planner, f'{planner}: this / other')]
+      if reference not in by_planner and planner != reference:
+        pairs.append((reference, f'{planner} / other {reference}'))
+      for theirs_name, label in pairs:
+        if theirs_name not in other.get(suite, {}):
+          print(f'{suite}: no {theirs_name!r} in the other evaluation')
+          continue
+        theirs = other[suite][theirs_name]['episodes']
+        if task_set(suite, planner, mine) != task_set(suite, theirs_name, theirs):
+          raise SystemExit(f'{suite}/{planner}: the two evaluations have different tasks '
+                           f'(objects or start distances differ); compare runs of one task '
+                           f'set')
+        print_ratio(suite, m, label, mine[m], theirs[m])
 
 
 def main():
@@ -69,7 +78,7 @@ def main():
   args = parser.parse_args()
   results = load(args.metrics_json)
   if args.against:
-    compare_runs(results, load(args.against), args.metric)
+    compare_runs(results, load(args.against), args.metric, args.reference)
     return
   for suite, by_planner in results.items():
     if args.reference not in by_planner:

@@ -53,6 +53,18 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   (tmp_path / 'moved.json').write_text(json.dumps(moved))
   out = compare(metrics_json, '--against', tmp_path / 'moved.json')
   assert out.returncode == 1 and 'different tasks' in out.stderr.strip().splitlines()[-1]
+  # An evaluation without blob against one with it: greedy also against the other's blob,
+  # the same figures as the other's own greedy / blob.
+  greedy_only = json.loads(metrics_json.read_text())
+  for by_planner in greedy_only.values():
+    del by_planner['blob']
+  (tmp_path / 'greedy.json').write_text(json.dumps(greedy_only))
+  out = compare(tmp_path / 'greedy.json', '--against', metrics_json)
+  assert out.returncode == 0, out.stderr[-3000:]
+  across = [l.split(' = ')[1] for l in out.stdout.splitlines() if 'greedy / other blob' in l]
+  own = [l.split(' = ')[1] for l in compare(metrics_json).stdout.splitlines()
+         if 'greedy / blob' in l]
+  assert len(across) == 2 and across == own
   # Two runs evaluated together (here the same run twice): the model's planner per run.
   twin = tmp_path / 'twin'
   shutil.copytree(work, twin)

@@ -110,7 +110,9 @@ def model_config() -> ml_collections.ConfigDict:
       split_trunk=True,
       # Location logits also from a small convolution over both conv5 maps, cell by cell
       # (needs local_heads): evidence that does not depend on how far the object moved.
-      location_map=False,
+      # On the main job's data validation location top-1 12.8% and 13.4% against 9.4% and
+      # 10.4% without, location CE 3.26 against 3.75 (seeds 0 and 1; design_choices.md).
+      location_map=True,
       forward_hidden=1024,
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
       dropout=0.0,                  # On the inverse model's hidden units, in training.
@@ -227,6 +229,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.model.encoder.features = (8, 16, 16, 16, 16)
     config.model.feature_dim = 32
     config.model.local_heads = False
+    config.model.location_map = False
     config.model.inverse_hidden = 64
     config.model.forward_hidden = 64
     config.train.batch_size = 8
@@ -251,6 +254,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.model.feature_dim = 0          # x_t is AlexNet's pool5 (6 x 6 x 256).
     config.model.local_heads = False      # The paper's heads: angle given location by FC,
     config.model.split_trunk = False      # all three on one trunk.
+    config.model.location_map = False
     config.model.inverse_hidden = 1024
     config.model.forward_hidden = 1024
     config.model.dtype = 'bfloat16'
@@ -271,6 +275,8 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     # A 2 cm reach, as a 2 cm fingertip's: a poke decoded at a location bin's centre
     # (a 3.3 cm square) beside the 5 cm wide rectangle still touches it.
     config.sim.poke_reach = 0.02
+    # The study's models as measured (sim_study_cpu.md): no location map.
+    config.model.location_map = False
     config.render.camera = 'top'
     config.render.shadows = False
     # 100,800 training pairs (5% of the episodes each for validation and test): the

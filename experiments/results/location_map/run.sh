@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The location head's map of cell logits (model.location_map), the square's symmetries as
+# augmentation (train.augment=flips, dihedral) and as decoding views (eval.symmetry), on
+# the main job's dataset and its 800 steps of 64, on 2 CPU cores (about 5 minutes a run
+# alone), then greedy in closed loop on the 32 tasks a suite of poker_cpu.md (about 15
+# minutes a run):
+#   bash experiments/results/location_map/run.sh OUT
+# The runs without either are those of split_trunk/run.sh (arena_splitTrue_s0 and _s1, the
+# same config; OUT/arena_splitTrue_s0 here is the first of them trained again). Each run's
+# validation (the whole split, teacher-forced as in training) is one JSON line in
+# OUT/results.jsonl; the greedy decoding's own open-loop figures in OUT/decode.jsonl.
+set -euo pipefail
+out=${1:?usage: run.sh OUT}; mkdir -p "$out"
+[ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" | tail -1
+sweep() { python experiments/sweep.py --data_dir "$out/arena/data" --out "$out" "$@" \
+  | grep '^{' | tee -a "$out/results.jsonl"; }
+sweep --seeds 0,1 locmap:model.location_map=True flips:train.augment=flips
+sweep --seeds 0 dihedral:train.augment=dihedral arena_splitTrue:model.location_map=False
+python experiments/decode_accuracy.py --views none "$out/locmap_s0" "$out/locmap_s1" \
+  "$out/arena_splitTrue_s0" | tee -a "$out/decode.jsonl"
+python experiments/decode_accuracy.py --views none,flips,dihedral "$out/arena_splitTrue_s0" \
+  "$out/flips_s0" "$out/dihedral_s0" | tee -a "$out/decode.jsonl"
+evaluate() {   # RUN OUT_NAME [overrides]: greedy on near, far, single, 32 tasks a suite.
+  local run=$1 name=$2; shift 2
+  python -m poke_jax.experiments.evaluate --workdir "$out/$run" --out "$out/eval_$name" \
+    --config.eval.suites=near,far,single --config.eval.planners=greedy \
+    --config.eval.num_episodes=32 "$@"
+}
+evaluate locmap_s0 locmap_s0
+evaluate locmap_s1 locmap_s1
+evaluate arena_splitTrue_s0 base_dihedral_views --config.eval.symmetry=dihedral
+# Greedy against greedy of the main job without them and against blob on the same tasks
+# (poker_cpu.md), task by task.
+for name in locmap_s0 locmap_s1 base_dihedral_views; do
+  python experiments/compare_planners.py "$out/eval_$name/metrics.json" \
+    --against experiments/results/poker_cpu/joint_default_near_far_single.json
+done
