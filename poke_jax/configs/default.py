@@ -111,7 +111,8 @@ def model_config() -> ml_collections.ConfigDict:
       # Location logits also from a small convolution over both conv5 maps, cell by cell
       # (needs local_heads): evidence that does not depend on how far the object moved.
       # On the main job's data validation location top-1 12.8% and 13.4% against 9.4% and
-      # 10.4% without, location CE 3.26 against 3.75 (seeds 0 and 1; design_choices.md).
+      # 10.4% without, location CE 3.26 and 3.27 against 3.87 and 3.76 (seeds 0 and 1;
+      # experiments/results/design_choices.md).
       location_map=True,
       forward_hidden=1024,
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
