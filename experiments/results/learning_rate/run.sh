@@ -10,11 +10,14 @@ out=${1:?usage: run.sh OUT}; mkdir -p "$out"
 [ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" | tail -1
 sweep() { python experiments/sweep.py --data_dir "$out/arena/data" --out "$out" "$@" \
   | grep '^{' | tee -a "$out/results.jsonl"; }
-sweep --seeds 0 kp2:model.keypoints=2 kp3:model.keypoints=3 lr2e3:train.learning_rate=0.002
-sweep --seeds 1 lr2e3:train.learning_rate=0.002
-sweep --seeds 0 lr4e3:train.learning_rate=0.004
+# The runs measure the model without the location map (model.location_map off).
+off=model.location_map=False
+sweep --seeds 0 kp2:model.keypoints=2,$off kp3:model.keypoints=3,$off lr2e3:train.learning_rate=0.002,$off
+sweep --seeds 1 lr2e3:train.learning_rate=0.002,$off
+sweep --seeds 0 lr4e3:train.learning_rate=0.004,$off
 # The 2e-3 run of seed 0 in closed loop beside blob. It is the main job at 2e-3: `python -m
-# poke_jax.experiments.train --config.train.learning_rate=0.002` from a clean workdir keeps
+# poke_jax.experiments.train --config.train.learning_rate=0.002
+# --config.model.location_map=False` from a clean workdir keeps
 # the same parameters (the same best.json digest, path-sha256:3b2f3138...; its log, with
 # the wall time, is main_job_lr2e3.txt).
 python -m poke_jax.experiments.evaluate --workdir "$out/lr2e3_s0" --out "$out/eval_lr2e3" \

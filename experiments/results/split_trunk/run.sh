@@ -34,7 +34,8 @@ for seed in ${ARENA_SEEDS:-0 1}; do
   for split in True False; do
     name=arena_split${split}_s$seed
     python -m poke_jax.experiments.train --workdir "$out/$name" --config.seed=$seed \
-      --config.train.data_dir="$out/arena/data" --config.model.split_trunk=$split > "$out/$name.log" 2>&1
+      --config.train.data_dir="$out/arena/data" --config.model.split_trunk=$split \
+      --config.model.location_map=False > "$out/$name.log" 2>&1
     summary $name "$out/$name"
   done
 done
