@@ -316,3 +316,36 @@ def test_location_map_adds_a_cell_logit_to_every_bin_of_its_cell():
     config.model.local_heads = False
   with pytest.raises(ValueError, match='location_map needs model.local_heads'):
     poke_model.ModelSpec.from_config(config)
+
+
+def test_goal_offset_points_from_the_location_to_the_goal_maps_soft_argmax():
+  """`model.goal_offset`: with the goal map's last convolution zeroed its soft-argmax is
+  the map's centre, so the heads read the offset from the location bin's centre to it
+  (in map heights), its unit vector and its length."""
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.model.feature_dim = 0
+    config.model.local_heads = True
+    config.model.goal_offset = True
+  model = networks.make_model(config)
+  params = networks.init_params(model, jax.random.PRNGKey(0))
+  params['inverse']['goal_head_1'] = jax.tree_util.tree_map(
+      jnp.zeros_like, params['inverse']['goal_head_1'])
+  rng = np.random.default_rng(0)
+  size = config.render.height
+  before, after = (rng.integers(0, 256, (2, size, size, 3), dtype=np.uint8) for _ in range(2))
+  apply = lambda method, *args: model.apply({'params': params}, *args, method=method)
+  h = apply(poke_model.PokeModel.inverse_hidden,
+            *apply(poke_model.PokeModel.encode_pair, before, after))
+  location = jnp.array([0, 20 * 13 + 7])      # Bins (0, 0) and (13, 7) of 20 x 20.
+  offset = np.asarray(model.apply({'params': params}, h, location,
+                                  method=lambda m, h, l: m.inverse._goal_offset(h, l)))
+  mh, mw, _ = poke_model.ModelSpec.from_config(config).feature_map_shape
+  for i, (r, c) in enumerate([(0, 0), (13, 7)]):
+    here = np.array([(r + 0.5) * mh / 20 - 0.5, (c + 0.5) * mw / 20 - 0.5])
+    expected = (np.array([(mh - 1) / 2, (mw - 1) / 2]) - here) / mh
+    np.testing.assert_allclose(offset[i, :2], expected, atol=1e-5)
+    np.testing.assert_allclose(offset[i, 4], np.linalg.norm(expected), atol=1e-5)
+    np.testing.assert_allclose(offset[i, 2:4], expected / np.linalg.norm(expected), atol=1e-4)
+  angle = apply(poke_model.PokeModel.angle_logits, h, location)
+  assert angle.shape == (2, config.data.angle_bins) and np.all(np.isfinite(angle))

@@ -114,6 +114,9 @@ def model_config() -> ml_collections.ConfigDict:
       # 10.4% without, location CE 3.26 and 3.27 against 3.87 and 3.76 (seeds 0 and 1;
       # experiments/results/design_choices.md).
       location_map=True,
+      # The angle and length heads also read the offset from the location to the
+      # soft-argmax of a learned goal map over the conv5 cells (needs local_heads).
+      goal_offset=False,
       forward_hidden=1024,
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
       dropout=0.0,                  # On the inverse model's hidden units, in training.

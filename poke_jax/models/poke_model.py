@@ -132,6 +132,10 @@ class InverseModel(nn.Module):
   # distance the object moved, where the dense trunk sees only pairs as far apart as one
   # poke moves an object.
   location_map: bool = False
+  # The angle and length heads also read the offset from the location bin to the
+  # soft-argmax of a learned map over the `local_map` cells (convolutions over both maps,
+  # as `location_map`'s): where the goal shows what is to move, at any distance.
+  goal_offset: bool = False
 
   def setup(self):
     self.trunk = [nn.Dense(self.hidden, dtype=self.dtype), nn.Dense(self.hidden, dtype=self.dtype)]
@@ -145,6 +149,11 @@ class InverseModel(nn.Module):
         raise ValueError('model.location_map needs model.local_heads (the maps it reads)')
       self.map_head = [nn.Conv(self.hidden // 8, (3, 3), padding='SAME', dtype=self.dtype),
                        nn.Conv(1, (1, 1), dtype=self.dtype)]
+    if self.goal_offset:
+      if not self.local_map:
+        raise ValueError('model.goal_offset needs model.local_heads (the maps it reads)')
+      self.goal_head = [nn.Conv(self.hidden // 8, (3, 3), padding='SAME', dtype=self.dtype),
+                        nn.Conv(1, (1, 1), dtype=self.dtype)]
     self.angle_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
                        nn.Dense(self.num_angles, dtype=self.dtype)]
     self.length_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
@@ -196,21 +205,43 @@ class InverseModel(nn.Module):
     window = jax.vmap(lambda m, r, k: m[:, r][:, :, k])(maps, rows, cols)
     return window.reshape(window.shape[0], -1)
 
+  def _cell_logits(self, layers, h):
+    """A map of logits [B, H, W] from convolutions over both images' maps, stacked."""
+    maps = self._maps(h)
+    x = jnp.concatenate([maps[:, 0], maps[:, 1]], -1)    # [B, H, W, 2C]
+    return layers[1](nn.relu(layers[0](x)))[..., 0]
+
+  def _goal_offset(self, h, location):
+    """[B, 5]: the offset (rows, columns; in map heights) from the location bin's centre
+    to the soft-argmax of the goal map, its unit vector and its length."""
+    mh, mw, _ = self.local_map
+    weights = jax.nn.softmax(self._cell_logits(self.goal_head, h).astype(jnp.float32)
+                             .reshape(-1, mh * mw), -1).reshape(-1, mh, mw)
+    target = jnp.stack([jnp.einsum('bhw,h->b', weights, jnp.arange(mh, dtype=jnp.float32)),
+                        jnp.einsum('bhw,w->b', weights, jnp.arange(mw, dtype=jnp.float32))], -1)
+    row, col = jnp.divmod(location, self.grid)
+    here = jnp.stack([(row + 0.5) * mh / self.grid - 0.5, (col + 0.5) * mw / self.grid - 0.5], -1)
+    offset = (target - here) / mh
+    size = jnp.linalg.norm(offset, axis=-1, keepdims=True)
+    return jnp.concatenate([offset, offset / jnp.maximum(size, 1e-3), size], -1)
+
   def _head_input(self, h, location, onehot):
     """What the angle and length heads read: their trunk's output, the conditioning bins
-    (one-hot) and, with `local_map`, both maps around the location."""
+    (one-hot) and, with `local_map`, both maps around the location (and with
+    `goal_offset`, the offset to the goal map's soft-argmax)."""
     trunk = h[:, self._trunks_width - self.hidden:self._trunks_width]
     if not self.local_map:
       return jnp.concatenate([trunk, onehot], -1)
-    return jnp.concatenate([trunk, onehot, self._local(h, location)], -1)
+    parts = [trunk, onehot, self._local(h, location)]
+    if self.goal_offset:
+      parts.append(self._goal_offset(h, location).astype(trunk.dtype))
+    return jnp.concatenate(parts, -1)
 
   def location_logits(self, h):
     logits = self.location_head(h[:, :self.hidden])   # The trunk's part of h.
     if not self.location_map:
       return logits
-    maps = self._maps(h)
-    x = jnp.concatenate([maps[:, 0], maps[:, 1]], -1)    # [B, H, W, 2C]
-    cell_logits = self.map_head[1](nn.relu(self.map_head[0](x)))[..., 0]
+    cell_logits = self._cell_logits(self.map_head, h)
     rows, cols = self._cells()
     per_bin = cell_logits[:, rows][:, :, cols]           # [B, grid, grid]
     return logits + per_bin.reshape(per_bin.shape[0], -1).astype(logits.dtype)
@@ -271,6 +302,7 @@ class ModelSpec:
   pool: str = 'slices'                  # `max_pool`'s implementation.
   split_trunk: bool = False             # Angle and length heads on a trunk of their own.
   location_map: bool = False            # Location logits also from convolutions of the maps.
+  goal_offset: bool = False             # Angle and length heads read the offset to a goal map.
 
   def __post_init__(self):
     if self.local_heads and self.feature_dim:
@@ -278,6 +310,8 @@ class ModelSpec:
                        'flattened conv5 map that x_t then is)')
     if self.location_map and not self.local_heads:
       raise ValueError('model.location_map needs model.local_heads (it reads the same maps)')
+    if self.goal_offset and not self.local_heads:
+      raise ValueError('model.goal_offset needs model.local_heads (it reads the same maps)')
     if self.pool not in POOLS:
       raise ValueError(f'model.pool={self.pool!r}: choose one of {POOLS}')
 
@@ -287,7 +321,7 @@ class ModelSpec:
     ranges); the optional fields keep their defaults where a run's config lacks them."""
     m, e = config.model, config.model.encoder
     optional = {k: m[k] for k in ('keypoints', 'local_heads', 'dropout', 'pool', 'split_trunk',
-                                  'location_map')
+                                  'location_map', 'goal_offset')
                 if k in m}
     return cls(image_size=(int(config.render.height), int(config.render.width)),
                location_grid=int(config.data.location_grid),
@@ -336,7 +370,7 @@ class PokeModel(nn.Module):
     self.inverse = InverseModel(c.location_grid ** 2, c.angle_bins, c.length_bins + 1,
                                 c.inverse_hidden, dtype, c.dropout,
                                 c.feature_map_shape if c.local_heads else (), c.location_grid,
-                                c.split_trunk, c.location_map)
+                                c.split_trunk, c.location_map, c.goal_offset)
     self.forward_model = ForwardModel(c.forward_hidden, dtype)
 
   def encode_pair(self, before, after):
