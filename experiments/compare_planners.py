@@ -55,7 +55,8 @@ def compare_runs(results: dict, other: dict, metric: str, reference: str) -> Non
       m = suite_metric(suite, metric)
       mine = r['episodes']
       pairs = [(planner, f'{planner}: this / other')]
-      if reference not in by_planner and planner != reference:
+      if (reference not in by_planner and planner != reference
+          and reference in other.get(suite, {})):
         pairs.append((reference, f'{planner} / other {reference}'))
       for theirs_name, label in pairs:
         if theirs_name not in other.get(suite, {}):
