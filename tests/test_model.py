@@ -251,8 +251,9 @@ def test_decoding_over_the_dihedral_views_is_equivariant():
   rng = np.random.default_rng(0)     # Random images: no symmetric ties between bins.
   size = config.render.height
   before, after = (rng.integers(0, 256, (3, size, size, 3), dtype=np.uint8) for _ in range(2))
-  decode = lambda a, b, views: model.apply({'params': params}, a, b, views=views,
-                                           method=poke_model.PokeModel.decode)
+  decode = jax.jit(lambda a, b, views: model.apply({'params': params}, a, b, views=views,
+                                                   method=poke_model.PokeModel.decode),
+                   static_argnums=2)
   _, (plain, _, _) = decode(before, after, 'none')
   h = model.apply({'params': params}, *model.apply(
       {'params': params}, before, after, method=poke_model.PokeModel.encode_pair),
