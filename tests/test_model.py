@@ -279,17 +279,24 @@ def test_decoding_over_the_dihedral_views_is_equivariant():
     np.testing.assert_array_equal(m_len, length)
 
 
-def test_location_map_adds_a_cell_logit_to_every_bin_of_its_cell():
-  """`model.location_map`: the location logits are the dense head's plus one logit per
-  conv5 cell, the same for every bin whose centre lies in that cell; and it needs the
-  local heads' maps."""
+def _tiny_with_local_heads(**fields):
+  """The tiny config with the local heads (and `fields` of `model` set), its model and
+  freshly initialized parameters."""
   config = default.get_config('tiny')
   with config.unlocked():
     config.model.feature_dim = 0
     config.model.local_heads = True
-    config.model.location_map = True
+    for name, value in fields.items():
+      config.model[name] = value
   model = networks.make_model(config)
-  params = networks.init_params(model, jax.random.PRNGKey(0))
+  return config, model, networks.init_params(model, jax.random.PRNGKey(0))
+
+
+def test_location_map_adds_a_cell_logit_to_every_bin_of_its_cell():
+  """`model.location_map`: the location logits are the dense head's plus one logit per
+  conv5 cell, the same for every bin whose centre lies in that cell; and it needs the
+  local heads' maps."""
+  config, model, params = _tiny_with_local_heads(location_map=True)
   batch = networks.example_batch(poke_model.ModelSpec.from_config(config), 2)
   rng = np.random.default_rng(0)
   before = rng.integers(0, 256, batch['image_before'].shape, dtype=np.uint8)
@@ -323,13 +330,7 @@ def test_goal_offset_points_from_the_location_to_the_goal_maps_soft_argmax():
   """`model.goal_offset`: with the goal map's last convolution zeroed its soft-argmax is
   the map's centre, so the heads read the offset from the location bin's centre to it
   (in map heights), its unit vector and its length."""
-  config = default.get_config('tiny')
-  with config.unlocked():
-    config.model.feature_dim = 0
-    config.model.local_heads = True
-    config.model.goal_offset = True
-  model = networks.make_model(config)
-  params = networks.init_params(model, jax.random.PRNGKey(0))
+  config, model, params = _tiny_with_local_heads(goal_offset=True)
   params['inverse']['goal_head_1'] = jax.tree_util.tree_map(
       jnp.zeros_like, params['inverse']['goal_head_1'])
   rng = np.random.default_rng(0)
