@@ -17,7 +17,6 @@ import json
 import pathlib
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from poke_jax.data import dataset

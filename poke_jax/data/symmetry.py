@@ -72,6 +72,13 @@ def images(x, generator: str):
   return x[:, ::-1, ::-1].swapaxes(1, 2)
 
 
+def moved_images(x, element: tuple[str, ...]):
+  """Images [B, H, W, C] under a group element (its generators applied in order)."""
+  for generator in element:
+    x = images(x, generator)
+  return x
+
+
 def location_bins(index, generator: str, grid: int):
   """Row-major location bins under one generator."""
   row, col = index // grid, index % grid

@@ -32,6 +32,7 @@ import jax.numpy as jnp
 import ml_collections
 import numpy as np
 
+from poke_jax.data import labels
 from poke_jax.data import symmetry
 
 
@@ -219,8 +220,7 @@ class InverseModel(nn.Module):
                              .reshape(-1, mh * mw), -1).reshape(-1, mh, mw)
     target = jnp.stack([jnp.einsum('bhw,h->b', weights, jnp.arange(mh, dtype=jnp.float32)),
                         jnp.einsum('bhw,w->b', weights, jnp.arange(mw, dtype=jnp.float32))], -1)
-    row, col = jnp.divmod(location, self.grid)
-    here = jnp.stack([(row + 0.5) * mh / self.grid - 0.5, (col + 0.5) * mw / self.grid - 0.5], -1)
+    here = labels.location_centre(labels.Bins(location_grid=self.grid), location, mh, mw)
     offset = (target - here) / mh
     size = jnp.linalg.norm(offset, axis=-1, keepdims=True)
     return jnp.concatenate([offset, offset / jnp.maximum(size, 1e-3), size], -1)
@@ -406,15 +406,8 @@ class PokeModel(nn.Module):
     c = self.spec
     loc_perm, ang_perm = (jnp.asarray(p) for p in symmetry.permutations(
         views, c.location_grid, c.angle_bins))
-
-    def moved(images):
-      out = []
-      for element in elements:
-        x = images
-        for generator in element:
-          x = symmetry.images(x, generator)
-        out.append(x)
-      return jnp.concatenate(out, 0)
+    moved = lambda images: jnp.concatenate(
+        [symmetry.moved_images(images, element) for element in elements], 0)
 
     x_t, x_next = self.encode_pair(moved(before), moved(goal))
     h = self.inverse.hidden_state(x_t, x_next)
@@ -423,7 +416,7 @@ class PokeModel(nn.Module):
     def mean_probs(logits, perm=None):
       """Mean over the views of softmax(logits) [n B, K], in the unmoved bins: [B, K]."""
       p = jax.nn.softmax(logits.astype(jnp.float32), -1).reshape(n, b, -1)
-      if perm is not None:
+      if perm is not None and n > 1:          # One view: the identity, nothing to map.
         p = jnp.take_along_axis(p, jnp.broadcast_to(perm[:, None], p.shape), -1)
       return jnp.mean(p, 0)
 
@@ -432,7 +425,7 @@ class PokeModel(nn.Module):
         return jnp.argmax(probs, -1)
       return jax.random.categorical(k, jnp.log(probs) / temperature)
 
-    in_views = lambda bins, perm: perm[:, bins].reshape(-1)     # [B] -> [n B], moved.
+    in_views = lambda bins, perm: bins if n == 1 else perm[:, bins].reshape(-1)  # [n B]
     loc_probs = mean_probs(self.inverse.location_logits(h), loc_perm)
     loc = pick(loc_probs, keys[0])
     ang_probs = mean_probs(self.inverse.angle_logits(h, in_views(loc, loc_perm)), ang_perm)

@@ -44,11 +44,6 @@ def symmetries(batch: dict, key: jax.Array, config: ml_collections.ConfigDict,
   return out
 
 
-def mirror(batch: dict, key: jax.Array, config: ml_collections.ConfigDict) -> dict:
-  """Mirrors a random half of `batch`'s pairs in x (images, bins and the real poke)."""
-  return symmetries(batch, key, config, 'mirror')
-
-
 def check(config: ml_collections.ConfigDict) -> str:
   """`train.augment`, or ValueError naming the problem if it is not one of KINDS or needs a
   view that the config's camera, image size or angle bins do not give."""
