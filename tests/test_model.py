@@ -246,6 +246,7 @@ def test_decoding_over_the_dihedral_views_is_equivariant():
   with config.unlocked():
     config.model.feature_dim = 0
     config.model.local_heads = True
+    config.model.glimpse = 8           # Its windows move with the views too.
   model = networks.make_model(config)
   params = networks.init_params(model, jax.random.PRNGKey(3))
   rng = np.random.default_rng(0)     # Random images: no symmetric ties between bins.
@@ -257,7 +258,7 @@ def test_decoding_over_the_dihedral_views_is_equivariant():
   _, (plain, _, _) = decode(before, after, 'none')
   h = model.apply({'params': params}, *model.apply(
       {'params': params}, before, after, method=poke_model.PokeModel.encode_pair),
-      method=poke_model.PokeModel.inverse_hidden)
+      before, after, method=poke_model.PokeModel.inverse_hidden)
   np.testing.assert_allclose(plain, jax.nn.softmax(model.apply(
       {'params': params}, h, method=poke_model.PokeModel.location_logits)), rtol=1e-5)
   (loc, ang, length), probs = decode(before, after, 'dihedral')
@@ -351,3 +352,32 @@ def test_goal_offset_points_from_the_location_to_the_goal_maps_soft_argmax():
     np.testing.assert_allclose(offset[i, 2:4], expected / np.linalg.norm(expected), atol=1e-4)
   angle = apply(poke_model.PokeModel.angle_logits, h, location)
   assert angle.shape == (2, config.data.angle_bins) and np.all(np.isfinite(angle))
+
+
+def test_glimpse_reads_both_images_pixels_around_the_location():
+  """`model.glimpse`: the angle and length heads read both images' g x g pixels centred on
+  the location bin's centre, moved inside the image at its edges; `h` needs the images."""
+  config, model, params = _tiny_with_local_heads(glimpse=8)
+  rng = np.random.default_rng(0)
+  size = config.render.height                     # 32: bins of 1.6 pixels.
+  before, after = (rng.integers(0, 256, (2, size, size, 3), dtype=np.uint8) for _ in range(2))
+  apply = lambda method, *args: model.apply({'params': params}, *args, method=method)
+  features = apply(poke_model.PokeModel.encode_pair, before, after)
+  h = apply(poke_model.PokeModel.inverse_hidden, *features, before, after)
+  location = jnp.array([20 * 10 + 5, 19])         # Bins (10, 5) and (0, 19) of 20 x 20.
+  window = np.asarray(model.apply({'params': params}, h, location,
+                                  method=lambda m, h, l: m.inverse._window(h, l)))
+  scaled = lambda images: images / 255.0 - 0.5
+  # Bin (10, 5)'s centre is pixel (16.3, 8.3): the window's corner (12.8, 4.8) rounds to
+  # (13, 5). Bin (0, 19)'s (0.3, 30.7) puts its corner at (-3, 27), moved to (0, 24).
+  for i, (r, c) in enumerate([(13, 5), (0, 24)]):
+    for k, images in enumerate((before, after)):
+      np.testing.assert_allclose(window[i, k], scaled(images[i, r:r + 8, c:c + 8]), atol=1e-6)
+  angle = apply(poke_model.PokeModel.angle_logits, h, location)
+  assert angle.shape == (2, config.data.angle_bins) and np.all(np.isfinite(angle))
+  with pytest.raises(ValueError, match='hidden_state needs the images'):
+    apply(poke_model.PokeModel.inverse_hidden, *features)
+  with config.unlocked():
+    config.model.glimpse = size + 1
+  with pytest.raises(ValueError, match='model.glimpse=33'):
+    poke_model.ModelSpec.from_config(config)

@@ -117,6 +117,9 @@ def model_config() -> ml_collections.ConfigDict:
       # The angle and length heads also read the offset from the location to the
       # soft-argmax of a learned goal map over the conv5 cells (needs local_heads).
       goal_offset=False,
+      # g > 0: the angle and length heads also read both images' pixels in a g x g window
+      # around the location, through convolutions of their own (0: off).
+      glimpse=0,
       forward_hidden=1024,
       fwd_weight=0.1,               # lambda: 0.1 joint model, 0 inverse-only.
       dropout=0.0,                  # On the inverse model's hidden units, in training.

@@ -13,8 +13,10 @@ being 'no poke') given location and angle. The conditioning bins come from the l
 With `model.local_heads` (the default config) the angle and length heads also read both
 images' conv5 maps in a 3 x 3 window of cells around the location; with
 `model.split_trunk` (the default config) they read a trunk of dense layers of their own
-instead of the location head's. `hidden_state` carries the trunks' outputs and the maps
-in one array `h`, which callers pass along to the heads.
+instead of the location head's; with `model.glimpse` they also read both images' pixels
+in a window around the location through a small convolutional net of their own.
+`hidden_state` carries the trunks' outputs, the maps and the images in one array `h`,
+which callers pass along to the heads.
 
 Forward model: [x_t, u_t], u_t the real-valued poke (normalized), through dense layers to
 a prediction of x_t+1.
@@ -137,6 +139,12 @@ class InverseModel(nn.Module):
   # soft-argmax of a learned map over the `local_map` cells (convolutions over both maps,
   # as `location_map`'s): where the goal shows what is to move, at any distance.
   goal_offset: bool = False
+  # g > 0: the angle and length heads also read both images' pixels in a g x g window
+  # centred on the location bin, through convolutions of their own: a poke's direction
+  # and length are a few pixels of motion, which conv5's cells (10 pixels at 64 x 64)
+  # after two poolings blur. `hidden_state` then needs the images, of size `image_size`.
+  glimpse: int = 0
+  image_size: Sequence[int] = ()
 
   def setup(self):
     self.trunk = [nn.Dense(self.hidden, dtype=self.dtype), nn.Dense(self.hidden, dtype=self.dtype)]
@@ -155,6 +163,13 @@ class InverseModel(nn.Module):
         raise ValueError('model.goal_offset needs model.local_heads (the maps it reads)')
       self.goal_head = [nn.Conv(self.hidden // 8, (3, 3), padding='SAME', dtype=self.dtype),
                         nn.Conv(1, (1, 1), dtype=self.dtype)]
+    if self.glimpse:
+      if len(self.image_size) != 2:
+        raise ValueError('model.glimpse needs the image size (height, width)')
+      self.glimpse_net = [nn.Conv(32, (3, 3), padding='SAME', dtype=self.dtype),
+                          nn.Conv(32, (3, 3), (2, 2), padding='SAME', dtype=self.dtype),
+                          nn.Conv(64, (3, 3), (2, 2), padding='SAME', dtype=self.dtype),
+                          nn.Dense(self.hidden // 2, dtype=self.dtype)]
     self.angle_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
                        nn.Dense(self.num_angles, dtype=self.dtype)]
     self.length_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
@@ -167,9 +182,14 @@ class InverseModel(nn.Module):
   def _trunks_width(self) -> int:
     return self.hidden * (2 if self.split_trunk else 1)
 
-  def hidden_state(self, x_t, x_next, train: bool = False):
+  @property
+  def _maps_width(self) -> int:
+    return 2 * int(np.prod(self.local_map)) if self.local_map else 0
+
+  def hidden_state(self, x_t, x_next, train: bool = False, before=None, after=None):
     """The trunk's output [B, hidden] (then, with `split_trunk`, the heads' trunk's
-    [B, hidden]; then, with `local_map`, both flattened maps)."""
+    [B, hidden]; then, with `local_map`, both flattened maps; then, with `glimpse`, both
+    images [B, H, W, 3] `before` and `after` flattened, scaled as the encoder's input)."""
     pair = jnp.concatenate([x_t, x_next], -1)
     outputs = []
     for trunk in [self.trunk] + ([self.head_trunk] if self.split_trunk else []):
@@ -181,12 +201,41 @@ class InverseModel(nn.Module):
     if self.local_map:
       n = int(np.prod(self.local_map))
       h = jnp.concatenate([h, x_t[:, :n].astype(h.dtype), x_next[:, :n].astype(h.dtype)], -1)
+    if self.glimpse:
+      if before is None or after is None:
+        raise ValueError('model.glimpse: hidden_state needs the images before and after')
+      pixels = lambda images: (images.astype(h.dtype) / 255.0 - 0.5).reshape(h.shape[0], -1)
+      h = jnp.concatenate([h, pixels(before), pixels(after)], -1)
     return h
 
   def _maps(self, h):
     """Both images' maps from `h`: [B, 2, H, W, C]."""
     mh, mw, c = self.local_map
-    return h[:, self._trunks_width:].reshape(-1, 2, mh, mw, c)
+    start = self._trunks_width
+    return h[:, start:start + self._maps_width].reshape(-1, 2, mh, mw, c)
+
+  def _window(self, h, location):
+    """Both images' g x g pixels [B, 2, g, g, 3] centred on each location bin's centre
+    (moved inside the image at its edges)."""
+    height, width = self.image_size
+    g = self.glimpse
+    start = self._trunks_width + self._maps_width
+    images = h[:, start:].reshape(-1, 2, height, width, 3)
+    centre = labels.location_centre(labels.Bins(location_grid=self.grid), location,
+                                    height, width)
+    corner = jnp.round(centre - (g - 1) / 2).astype(jnp.int32)
+    corner = jnp.clip(corner, 0, jnp.array([height - g, width - g]))
+    return jax.vmap(lambda im, c: jax.lax.dynamic_slice(
+        im, (0, c[0], c[1], 0), (2, g, g, 3)))(images, corner)
+
+  def _glimpse(self, h, location):
+    """Features [B, hidden / 2] of both images' window around the location (`_window`)
+    and of their difference."""
+    window = self._window(h, location)
+    x = jnp.concatenate([window[:, 0], window[:, 1], window[:, 1] - window[:, 0]], -1)
+    for layer in self.glimpse_net[:-1]:
+      x = nn.relu(layer(x))
+    return nn.relu(self.glimpse_net[-1](x.reshape(x.shape[0], -1)))
 
   def _cells(self):
     """The map row and column [grid] of each location grid row and column."""
@@ -230,11 +279,11 @@ class InverseModel(nn.Module):
     (one-hot) and, with `local_map`, both maps around the location (and with
     `goal_offset`, the offset to the goal map's soft-argmax)."""
     trunk = h[:, self._trunks_width - self.hidden:self._trunks_width]
-    if not self.local_map:
-      return jnp.concatenate([trunk, onehot], -1)
-    parts = [trunk, onehot, self._local(h, location)]
+    parts = [trunk, onehot] + ([self._local(h, location)] if self.local_map else [])
     if self.goal_offset:
       parts.append(self._goal_offset(h, location).astype(trunk.dtype))
+    if self.glimpse:
+      parts.append(self._glimpse(h, location))
     return jnp.concatenate(parts, -1)
 
   def location_logits(self, h):
@@ -255,9 +304,11 @@ class InverseModel(nn.Module):
                               jax.nn.one_hot(angle, self.num_angles, dtype=h.dtype)], -1)
     return self._mlp(self.length_head, self._head_input(h, location, onehot))
 
-  def __call__(self, x_t, x_next, location, angle, train: bool = False):
-    """Teacher-forced logits given the true location and angle bins [B]."""
-    h = self.hidden_state(x_t, x_next, train)
+  def __call__(self, x_t, x_next, location, angle, train: bool = False, before=None,
+               after=None):
+    """Teacher-forced logits given the true location and angle bins [B] (the images
+    `before` and `after` are read with `glimpse` only)."""
+    h = self.hidden_state(x_t, x_next, train, before, after)
     return (self.location_logits(h), self.angle_logits(h, location),
             self.length_logits(h, location, angle))
 
@@ -303,6 +354,7 @@ class ModelSpec:
   split_trunk: bool = False             # Angle and length heads on a trunk of their own.
   location_map: bool = False            # Location logits also from convolutions of the maps.
   goal_offset: bool = False             # Angle and length heads read the offset to a goal map.
+  glimpse: int = 0                      # Angle and length heads read g x g pixels around p.
 
   def __post_init__(self):
     if self.local_heads and self.feature_dim:
@@ -314,6 +366,9 @@ class ModelSpec:
       raise ValueError('model.goal_offset needs model.local_heads (it reads the same maps)')
     if self.pool not in POOLS:
       raise ValueError(f'model.pool={self.pool!r}: choose one of {POOLS}')
+    if not 0 <= self.glimpse <= min(self.image_size):
+      raise ValueError(f'model.glimpse={self.glimpse}: a window of 0 (off) to '
+                       f'{min(self.image_size)} pixels (the image size)')
 
   @classmethod
   def from_config(cls, config: ml_collections.ConfigDict) -> 'ModelSpec':
@@ -321,7 +376,7 @@ class ModelSpec:
     ranges); the optional fields keep their defaults where a run's config lacks them."""
     m, e = config.model, config.model.encoder
     optional = {k: m[k] for k in ('keypoints', 'local_heads', 'dropout', 'pool', 'split_trunk',
-                                  'location_map', 'goal_offset')
+                                  'location_map', 'goal_offset', 'glimpse')
                 if k in m}
     return cls(image_size=(int(config.render.height), int(config.render.width)),
                location_grid=int(config.data.location_grid),
@@ -370,7 +425,8 @@ class PokeModel(nn.Module):
     self.inverse = InverseModel(c.location_grid ** 2, c.angle_bins, c.length_bins + 1,
                                 c.inverse_hidden, dtype, c.dropout,
                                 c.feature_map_shape if c.local_heads else (), c.location_grid,
-                                c.split_trunk, c.location_map, c.goal_offset)
+                                c.split_trunk, c.location_map, c.goal_offset, c.glimpse,
+                                c.image_size)
     self.forward_model = ForwardModel(c.forward_hidden, dtype)
 
   def encode_pair(self, before, after):
@@ -382,7 +438,7 @@ class PokeModel(nn.Module):
     """Returns (features x_t, x_t+1, predicted x_t+1, (location, angle, length) logits);
     `train` turns dropout on (`model.dropout`; it needs a 'dropout' rng)."""
     x_t, x_next = self.encode_pair(before, after)
-    logits = self.inverse(x_t, x_next, location, angle, train)
+    logits = self.inverse(x_t, x_next, location, angle, train, before, after)
     return x_t, x_next, self.forward_model(x_t, u), logits
 
   def decode(self, before, goal, key=None, temperature: float = 1.0, views: str = 'none'):
@@ -409,8 +465,9 @@ class PokeModel(nn.Module):
     moved = lambda images: jnp.concatenate(
         [symmetry.moved_images(images, element) for element in elements], 0)
 
-    x_t, x_next = self.encode_pair(moved(before), moved(goal))
-    h = self.inverse.hidden_state(x_t, x_next)
+    before, goal = moved(before), moved(goal)
+    x_t, x_next = self.encode_pair(before, goal)
+    h = self.inverse.hidden_state(x_t, x_next, before=before, after=goal)
     keys = (None,) * 3 if key is None else tuple(jax.random.split(key, 3))
 
     def mean_probs(logits, perm=None):
@@ -442,8 +499,9 @@ class PokeModel(nn.Module):
     """Features x [B, D] of images [B, H, W, 3]."""
     return self.encoder(images)
 
-  def inverse_hidden(self, x_t, x_goal):
-    return self.inverse.hidden_state(x_t, x_goal)
+  def inverse_hidden(self, x_t, x_goal, before=None, goal=None):
+    """The inverse model's `h` of features (and, with `model.glimpse`, the images)."""
+    return self.inverse.hidden_state(x_t, x_goal, before=before, after=goal)
 
   def location_logits(self, h):
     return self.inverse.location_logits(h)

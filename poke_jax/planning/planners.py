@@ -158,7 +158,8 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     x = apply(params, poke_model.PokeModel.encode,
               jnp.stack([obs.frame.rgb, obs.goal_rgb]))
     x_t, x_goal = x[:1], x[1:]
-    h = apply(params, poke_model.PokeModel.inverse_hidden, x_t, x_goal)
+    h = apply(params, poke_model.PokeModel.inverse_hidden, x_t, x_goal, obs.frame.rgb[None],
+              obs.goal_rgb[None])
     n, temp = fs.num_samples, fs.temperature
     k1, k2, k3 = jax.random.split(k_model, 3)
     h_n = jnp.repeat(h, n, 0)
