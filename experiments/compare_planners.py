@@ -40,11 +40,20 @@ def suite_metric(suite: str, metric: str) -> str:
 
 
 def task_set(suite: str, planner: str, episodes: dict) -> tuple:
-  """What identifies an evaluation's tasks: each task's object and start distance."""
+  """What identifies an evaluation's tasks: each task's object and start distance (m)."""
   if 'distance_curve' not in episodes:
     raise SystemExit(f'{suite}/{planner}: an evaluation without per-task distance '
                      f'curves, whose tasks cannot be matched; evaluate it again')
   return [c[0] for c in episodes['distance_curve']], episodes['object']
+
+
+def same_tasks(mine: tuple, theirs: tuple, tolerance: float = 1e-4) -> bool:
+  """Whether two `task_set`s are one task set: the same objects, and start distances
+  within `tolerance` metres (the same scenes simulated on another processor differ in
+  the last digits of float32)."""
+  (start, objects), (their_start, their_objects) = mine, theirs
+  return (objects == their_objects and len(start) == len(their_start)
+          and all(abs(a - b) <= tolerance for a, b in zip(start, their_start)))
 
 
 def compare_runs(results: dict, other: dict, metric: str, reference: str) -> None:
@@ -63,7 +72,7 @@ def compare_runs(results: dict, other: dict, metric: str, reference: str) -> Non
           print(f'{suite}: no {theirs_name!r} in the other evaluation')
           continue
         theirs = other[suite][theirs_name]['episodes']
-        if task_set(suite, planner, mine) != task_set(suite, theirs_name, theirs):
+        if not same_tasks(task_set(suite, planner, mine), task_set(suite, theirs_name, theirs)):
           raise SystemExit(f'{suite}/{planner}: the two evaluations have different tasks '
                            f'(objects or start distances differ); compare runs of one task '
                            f'set')

@@ -49,6 +49,9 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   lines = out.stdout.splitlines()
   assert len(lines) == 4 and all('this / other = 1.000' in l for l in lines)
   moved = json.loads(metrics_json.read_text())
+  moved['far']['greedy']['episodes']['distance_curve'][0][0] += 1e-6   # float32's last digits
+  (tmp_path / 'moved.json').write_text(json.dumps(moved))
+  assert compare(metrics_json, '--against', tmp_path / 'moved.json').returncode == 0
   moved['far']['greedy']['episodes']['distance_curve'][0][0] += 0.01
   (tmp_path / 'moved.json').write_text(json.dumps(moved))
   out = compare(metrics_json, '--against', tmp_path / 'moved.json')
