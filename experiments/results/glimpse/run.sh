@@ -5,6 +5,8 @@
 # poker_cpu.md (about 15 minutes a run alone), against the main job's model without it
 # (location_map/'s locmap runs, the same config but for the glimpse) and blob:
 #   bash experiments/results/glimpse/run.sh OUT [SEEDS]
+# (The runs behind glimpse/'s files ran two at a time on the 2 cores: their training
+# seconds in results.jsonl are not those of one run alone.)
 # Each run's validation (the whole split, teacher-forced as in training) is one JSON line
 # in OUT/results.jsonl; the greedy decoding's own open-loop figures in OUT/decode.jsonl.
 set -euo pipefail
@@ -24,3 +26,16 @@ for seed in ${seeds//,/ }; do
   python experiments/compare_planners.py "$out/eval_glimpse_s$seed/metrics.json" \
     --against $results/poker_cpu/joint_default_near_far_single.json | grep blob
 done
+# The glimpse with the goal offset (model.goal_offset), seed 0, against the glimpse alone.
+python experiments/sweep.py --data_dir "$out/arena/data" --out "$out" --seeds 0 \
+  glimpse_goaloff:model.glimpse=24,model.goal_offset=True | grep '^{' | tee -a "$out/results.jsonl"
+python experiments/decode_accuracy.py --views none "$out/glimpse_goaloff_s0" | tee -a "$out/decode.jsonl"
+python -m poke_jax.experiments.evaluate --workdir "$out/glimpse_goaloff_s0" \
+  --out "$out/eval_glimpse_goaloff_s0" --config.eval.suites=near,far,single \
+  --config.eval.planners=greedy --config.eval.num_episodes=32
+python experiments/compare_planners.py "$out/eval_glimpse_goaloff_s0/metrics.json" \
+  --against "$out/eval_glimpse_s0/metrics.json"
+# The three seeds pooled per task against blob, with and without the glimpse.
+python experiments/pool_seeds.py --reference $results/poker_cpu/joint_default_near_far_single.json \
+  "glimpse=$(for s in 0 1 2; do echo -n "$out/eval_glimpse_s$s/metrics.json,"; done | sed 's/,$//')" \
+  "without=$(for s in 0 1 2; do echo -n "$results/location_map/eval_locmap_s$s.json,"; done | sed 's/,$//')"

@@ -1,0 +1,67 @@
+"""Training seeds pooled task by task: per task, the mean over seeds of a planner's error,
+against a reference planner's error on the same tasks (ratio of means with a paired
+bootstrap 95% interval over tasks, `metrics.paired_ratio`).
+
+  python experiments/pool_seeds.py --reference EVAL/metrics.json \
+      NAME=SEED0/metrics.json,SEED1/metrics.json,... [NAME=...]
+
+Each NAME is one model evaluated once per training seed on the same task set as the
+--reference file (checked task by task, as `compare_planners.py` does); `single` is
+compared on pose error, the other suites on --metric. One line per NAME and suite.
+"""
+
+import argparse
+import pathlib
+import sys
+
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+import compare_planners  # pylint: disable=g-import-not-at-top,wrong-import-position
+from poke_jax.evaluation import metrics  # pylint: disable=g-import-not-at-top,wrong-import-position
+
+
+def main(argv=None):
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument('models', nargs='+', help='NAME=FILE,FILE,...: one file a seed')
+  parser.add_argument('--reference', required=True, help='The evaluation holding the reference.')
+  parser.add_argument('--reference_planner', default='blob')
+  parser.add_argument('--planner', default='greedy')
+  parser.add_argument('--metric', default='relative_location_error')
+  parser.add_argument('--suites', default='near,far,single')
+  args = parser.parse_args(argv)
+  reference = compare_planners.load(args.reference)
+  print(f'training seeds pooled: per task the mean over seeds of {args.planner}, against '
+        f'{args.reference_planner} on the same tasks')
+  for spec in args.models:
+    name, eq, files = spec.partition('=')
+    if not eq or not files:
+      raise SystemExit(f'{spec!r}: not NAME=FILE,FILE,...')
+    runs = [compare_planners.load(f) for f in files.split(',')]
+    for suite in args.suites.split(','):
+      key = compare_planners.suite_metric(suite, args.metric)
+      if args.reference_planner not in reference.get(suite, {}):
+        raise SystemExit(f'{args.reference}: no {args.reference_planner!r} on {suite!r}')
+      theirs = reference[suite][args.reference_planner]['episodes']
+      episodes = []
+      for f, run in zip(files.split(','), runs):
+        if args.planner not in run.get(suite, {}):
+          raise SystemExit(f'{f}: no {args.planner!r} on {suite!r}')
+        mine = run[suite][args.planner]['episodes']
+        if not compare_planners.same_tasks(
+            compare_planners.task_set(suite, args.planner, mine),
+            compare_planners.task_set(suite, args.reference_planner, theirs)):
+          raise SystemExit(f'{f}: {suite} has other tasks than {args.reference}')
+        episodes.append(np.asarray(mine[key], float))
+      pooled = np.mean(episodes, 0)
+      ref = np.asarray(theirs[key], float)
+      c = metrics.paired_ratio(pooled, ref)
+      seeds = ', '.join(f'{e.mean():.3f}' for e in episodes)
+      print(f'{name:<13} {suite:<7} {key:<24} {args.planner} {pooled.mean():.3f} (seed means '
+            f'{seeds}), {args.reference_planner} {ref.mean():.3f}; {args.planner} / '
+            f'{args.reference_planner} = {c["ratio"]:.3f} [{c["ratio_ci"][0]:.3f}, '
+            f'{c["ratio_ci"][1]:.3f}]')
+
+
+if __name__ == '__main__':
+  main()
