@@ -92,13 +92,12 @@ class _MjxBackend:
   def __init__(self, world):
     self.world = world
     self.fns = batched.jitted(world)
-    self._sample_scene = jax.jit(jax.vmap(world.sample_scene))
     devices = np.asarray(jax.local_devices() if world.impl == 'jax' else jax.local_devices()[:1])
     self.sharding = NamedSharding(Mesh(devices, ('worlds',)), P('worlds'))
     self.batch_multiple = devices.size
 
   def reset(self, keys):
-    return self.fns['place'](*self._sample_scene(jax.device_put(keys, self.sharding)))
+    return self.fns['reset'](jax.device_put(keys, self.sharding))
 
   def poke(self, state, actions, skip):
     actions, skip = jax.device_put((actions, jnp.asarray(skip)), self.sharding)

@@ -31,8 +31,17 @@ def example_batch(spec: poke_model.ModelSpec, batch_size: int = 2) -> dict[str, 
               executed=jnp.ones(batch_size, bool))
 
 
+# Initializing runs once: XLA's backend optimizations would take most of its compile time.
+_INIT_OPTIONS = {'xla_backend_optimization_level': 0, 'xla_llvm_disable_expensive_passes': True}
+
+
 def init_params(model: poke_model.PokeModel, key: jax.Array) -> dict:
-  """Freshly initialized parameters of `model` (encoder, inverse and forward)."""
+  """Freshly initialized parameters of `model` (encoder, inverse and forward), as one
+  jitted program (op by op, each initializer's shape compiles apart, in every process)."""
+  return jax.jit(_init, static_argnums=0, compiler_options=_INIT_OPTIONS)(model, key)
+
+
+def _init(model: poke_model.PokeModel, key: jax.Array) -> dict:
   b = example_batch(model.spec)
   return model.init(key, b['image_before'], b['image_after'], b['location_bin'],
                     b['angle_bin'], losses.normalize_poke(b['poke'], model.spec))['params']
@@ -40,4 +49,4 @@ def init_params(model: poke_model.PokeModel, key: jax.Array) -> dict:
 
 def abstract_params(model: poke_model.PokeModel) -> dict:
   """The shapes and dtypes of `init_params` (a restore target), computing nothing."""
-  return jax.eval_shape(lambda key: init_params(model, key), jax.random.PRNGKey(0))
+  return jax.eval_shape(lambda key: _init(model, key), jax.random.PRNGKey(0))

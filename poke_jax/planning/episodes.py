@@ -1,13 +1,13 @@
 """Closed-loop episodes: render -> plan -> poke -> simulate, for a batch of tasks at once.
 
 Every planner runs through one loop over pokes (`run`), whose steps are programs jitted
-and vmapped over the batch's episodes and compiled once per world and batch size:
+over the batch's episodes and compiled once per world and batch size:
   begin:   the initial and goal scenes simulated (`tasks.start_and_goal`), the first
            image and the target's pose;
   act:     the jittable planners (`planners.JITTED`) on the current images, `which`
            picking one with `lax.switch` (not batched, so only that planner runs);
   advance: the poke of every episode that goes on (a stopped episode keeps its state,
-           `world.where`), the next image and the target's pose.
+           `world.select`), the next image and the target's pose.
 The blob baseline plans on the host (OpenCV) between the same begin and advance, so the
 physics, which dominates compile time, is compiled once for every planner. An episode
 ends when its planner stops or after its task's poke budget (at most `eval.max_pokes`);
@@ -33,25 +33,26 @@ _ACT: dict = {}
 
 def physics(world: world_lib.PokeWorld) -> dict:
   """`begin(tasks)` -> (states, first) and `advance(states, pokes, done, target)` ->
-  (states, step) of `world`, jit(vmap) over episodes, built once per world: `first` and
-  `step` hold the `frame` rendered and the target's `pos` and `quat`; `first` also the
-  `goal_rgb` image and the settled `goal_pos` and `goal_quat`."""
+  (states, step) of `world`, jitted programs over a batch of episodes, built once per
+  world: `first` and `step` hold the `frame` rendered and the target's `pos` and `quat`;
+  `first` also the `goal_rgb` image and the settled `goal_pos` and `goal_quat`. The
+  physics runs as the world's batch functions (`place_batch`, `poke_batch`), not as a
+  `vmap` of its per-world ones, whose batched while loops take twice as long to trace."""
   if id(world) not in _PHYSICS:
-    def observe(state, target):
-      pos, quat = world.object_pose(state)
-      return dict(frame=world.render(state), pos=pos[target], quat=quat[target])
+    def observe(states, target):
+      pos, quat = tasks_lib.target_pose(world, states, target)
+      return dict(frame=jax.vmap(world.render)(states), pos=pos, quat=quat)
 
-    def begin(task):
-      start, goal_rgb, goal_pos, goal_quat = tasks_lib.start_and_goal(world, task)
-      return start, dict(observe(start, task.target), goal_rgb=goal_rgb, goal_pos=goal_pos,
+    def begin(tasks):
+      start, goal_rgb, goal_pos, goal_quat = tasks_lib.start_and_goal(world, tasks)
+      return start, dict(observe(start, tasks.target), goal_rgb=goal_rgb, goal_pos=goal_pos,
                          goal_quat=goal_quat)
 
-    def advance(state, action, done, target):
-      state = world_lib.where(done, state, world.poke(state, action))
-      return state, observe(state, target)
+    def advance(states, actions, done, target):
+      states = world.select(done, states, world.poke_batch(states, actions))
+      return states, observe(states, target)
 
-    _PHYSICS[id(world)] = (world, dict(begin=jax.jit(jax.vmap(begin)),
-                                       advance=jax.jit(jax.vmap(advance))))
+    _PHYSICS[id(world)] = (world, dict(begin=jax.jit(begin), advance=jax.jit(advance)))
   return _PHYSICS[id(world)][1]
 
 

@@ -142,12 +142,22 @@ def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
       stacked)
 
 
-def start_and_goal(world: world_lib.PokeWorld, task: Task):
-  """Simulated initial state, goal image and the target's settled goal pose (both scenes
-  settle in one vmapped `place`, so that the program holds one copy of it)."""
-  both = jax.vmap(world.place)(jnp.stack([task.mask, task.mask]),
-                               jnp.stack([task.xy, task.goal_xy]),
-                               jnp.stack([task.yaw, task.goal_yaw]))
-  start, goal = (jax.tree_util.tree_map(lambda x, i=i: x[i], both) for i in range(2))
-  pos, quat = world.object_pose(goal)
-  return start, world.render(goal).rgb, pos[task.target], quat[task.target]
+def start_and_goal(world: world_lib.PokeWorld, tasks: Task):
+  """Simulated initial states of a batch of tasks [B], their goal images [B, H, W, 3] and
+  the targets' settled goal poses: both scenes of every task settle in one `place_batch`
+  of 2B worlds, so that the program holds one copy of the physics, stepped as a batch
+  (tracing a `vmap` of its while loop takes over twice as long)."""
+  b = tasks.mask.shape[0]
+  both = world.place_batch(*(jnp.concatenate([x, y]) for x, y in (
+      (tasks.mask, tasks.mask), (tasks.xy, tasks.goal_xy), (tasks.yaw, tasks.goal_yaw))))
+  start, goal = (jax.tree_util.tree_map(lambda x, s=s: x[s], both)
+                 for s in (slice(None, b), slice(b, None)))
+  pos, quat = target_pose(world, goal, tasks.target)
+  return start, jax.vmap(world.render)(goal).rgb, pos, quat
+
+
+def target_pose(world: world_lib.PokeWorld, states, target: jax.Array):
+  """Centre of mass [B, 3] and wxyz quaternion [B, 4] of each world's object `target` [B]."""
+  pos, quat = jax.vmap(world.object_pose)(states)
+  rows = jnp.arange(target.shape[0])
+  return pos[rows, target], quat[rows, target]

@@ -18,7 +18,15 @@ from poke_jax.sim import world as world_lib
 def jitted(world: world_lib.PokeWorld) -> dict[str, Callable]:
   """The world's functions for batches of worlds, jitted, keyed by name: reset, place, poke
   (the *_batch functions), render, random_pokes, pose (vmapped over qpos and geom poses,
-  so that they work for either MJX implementation)."""
+  so that they work for either MJX implementation). `reset` is the scene sampler's program
+  followed by `place`'s, so that the settling, a minute's compile on a CPU, compiles once
+  for both."""
+  sample = jax.jit(jax.vmap(world.sample_scene))
+  place = jax.jit(world.place_batch)
+
+  def reset(keys):
+    return place(*sample(keys))
+
   def pose(state):
     return jax.vmap(world.pose_from_qpos)(state.data.qpos)
 
@@ -30,6 +38,6 @@ def jitted(world: world_lib.PokeWorld) -> dict[str, Callable]:
   def render(state):
     return jax.vmap(world.renderer)(state.data.geom_xpos, state.data.geom_xmat)
 
-  return dict(reset=jax.jit(world.reset_batch), place=jax.jit(world.place_batch),
+  return dict(reset=reset, place=place,
               poke=jax.jit(world.poke_batch), render=jax.jit(render),
               random_pokes=jax.jit(random_pokes), pose=jax.jit(pose))
