@@ -127,13 +127,24 @@ def _train_processes(data_dir, work, devices: int, processes: int = 1):
       port = s.getsockname()[1]
     args += ['--distributed', f'--coordinator_address=localhost:{port}',
              f'--num_processes={processes}']
-  runs = [subprocess.Popen(args + ([f'--process_id={i}'] if processes > 1 else []),
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                           cwd=ROOT, env=env) for i in range(processes)]
-  outs = [r.communicate(timeout=600) for r in runs]
-  for r, (_, err) in zip(runs, outs):
-    assert r.returncode == 0, err[-2000:]
-  return outs[0][0]
+  # Each process writes to files, not pipes: a pipe that is not read while another
+  # process is waited on fills up, and its writer then blocks the collectives of both.
+  logs = [(work.with_name(f'{work.name}.{i}.out'), work.with_name(f'{work.name}.{i}.err'))
+          for i in range(processes)]
+  runs = []
+  for i, (out, err) in enumerate(logs):
+    with out.open('w') as o, err.open('w') as e:
+      runs.append(subprocess.Popen(args + ([f'--process_id={i}'] if processes > 1 else []),
+                                   stdout=o, stderr=e, text=True, cwd=ROOT, env=env))
+  try:
+    for r in runs:
+      r.wait(timeout=600)
+  finally:
+    for r in runs:
+      r.kill()
+  for r, (_, err) in zip(runs, logs):
+    assert r.returncode == 0, err.read_text()[-2000:]
+  return logs[0][0].read_text()
 
 
 def test_four_devices_and_two_processes_give_the_same_loss_as_one(tiny_dataset, tmp_path):

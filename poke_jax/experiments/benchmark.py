@@ -215,8 +215,9 @@ def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float
   batch = jax.device_put(batch, NamedSharding(mesh, P('data')))
   state = jax.device_put(trainer.create_train_state(config, jax.random.PRNGKey(0)),
                          NamedSharding(mesh, P()))
-  step = jax.jit(functools.partial(trainer.train_step, config), donate_argnums=0)
-  flops = matmul_flops(step, state, batch)
+  step_fn = functools.partial(trainer.train_step, config)
+  step = jax.jit(step_fn, donate_argnums=0, compiler_options=trainer.step_options())
+  flops = matmul_flops(step_fn, state, batch)
   (state, _), t_compile = _timed(step, state, batch)
   steps = max(5, 20 * repeats)
   start = time.perf_counter()

@@ -38,6 +38,12 @@ from poke_jax.data import labels
 from poke_jax.data import symmetry
 
 
+def scaled_pixels(images: jax.Array, dtype) -> jax.Array:
+  """uint8 (or float) pixel values in [0, 255] as `dtype` in [-0.5, 0.5]: what the
+  encoder and the glimpse read."""
+  return images.astype(dtype) / 255.0 - 0.5
+
+
 class Encoder(nn.Module):
   """AlexNet's five convolutions (scaled by the config) and an optional projection."""
   features: Sequence[int] = (96, 256, 384, 384, 256)
@@ -53,7 +59,7 @@ class Encoder(nn.Module):
   @nn.compact
   def __call__(self, images: jax.Array) -> jax.Array:
     """uint8 or float images [B, H, W, 3] -> features [B, D]."""
-    x = images.astype(self.dtype) / 255.0 - 0.5
+    x = scaled_pixels(images, self.dtype)
     kernels = (self.conv1_kernel, self.conv2_kernel, 3, 3, 3)
     strides = (self.conv1_stride, 1, 1, 1, 1)
     for i, (f, k, s) in enumerate(zip(self.features, kernels, strides)):
@@ -204,7 +210,7 @@ class InverseModel(nn.Module):
     if self.glimpse:
       if before is None or after is None:
         raise ValueError('model.glimpse: hidden_state needs the images before and after')
-      pixels = lambda images: (images.astype(h.dtype) / 255.0 - 0.5).reshape(h.shape[0], -1)
+      pixels = lambda images: scaled_pixels(images, h.dtype).reshape(h.shape[0], -1)
       h = jnp.concatenate([h, pixels(before), pixels(after)], -1)
     return h
 

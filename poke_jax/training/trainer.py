@@ -72,6 +72,17 @@ def make_optimizer(config: ml_collections.ConfigDict) -> optax.GradientTransform
   return optax.chain(optax.clip_by_global_norm(t.grad_clip), adam)
 
 
+def step_options() -> dict | None:
+  """XLA compiler options of the training and evaluation steps: on a CPU, XNNPACK's
+  kernels for dots, elementwise ops and reductions (the default model's step runs 1.7x
+  the samples/s of XLA's own CPU code on 2 cores and compiles in half the time,
+  `benchmark --only train`); none on other platforms."""
+  if jax.default_backend() != 'cpu':
+    return None
+  return {'xla_cpu_experimental_xnn_fusion_type': ','.join(
+      f'LIBRARY_FUSION_TYPE_{t}' for t in ('DOT', 'ELTWISE', 'REDUCE'))}
+
+
 def create_train_state(config, key: jax.Array) -> TrainState:
   model = networks.make_model(config)
   return TrainState.create(apply_fn=model.apply, params=networks.init_params(model, key),
@@ -178,7 +189,7 @@ def evaluate(config, params, source, mesh, max_batches: int = 0, step=None) -> d
   if n == 0:
     raise ValueError(f'validation split has {len(source)} pairs, fewer than '
                      f'train.eval_batch_size={bs}')
-  step = step or jax.jit(functools.partial(eval_step, config))
+  step = step or jax.jit(functools.partial(eval_step, config), compiler_options=step_options())
   sharding = NamedSharding(mesh, P('data'))
   totals = None
   for i in range(n):
@@ -298,19 +309,19 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
                                                batch_sharding)
       return step_fn(state, batch)
 
-    jitted = jax.jit(device_step, donate_argnums=0)
+    jitted = jax.jit(device_step, donate_argnums=0, compiler_options=step_options())
     next_batch = lambda step: (data, global_array(input_pipeline.batch_indices(
         config.seed, step, t.batch_size, len(train_source)), replicated))
     batches = None
   else:
-    jitted = jax.jit(step_fn, donate_argnums=0)
+    jitted = jax.jit(step_fn, donate_argnums=0, compiler_options=step_options())
     batches = input_pipeline.HostBatches(train_source, config.seed, t.batch_size, start,
                                          lambda b: global_array(b, batch_sharding))
     next_batch = lambda step: (next(batches),)
 
   best = BestParams(workdir, t.best_metric, primary)
   log, writer = _open_logs(workdir, start) if primary else (_NoLog(), _NoLog())
-  eval_fn = jax.jit(functools.partial(eval_step, config))
+  eval_fn = jax.jit(functools.partial(eval_step, config), compiler_options=step_options())
   end = t.num_steps if stop_after is None else min(stop_after, t.num_steps)
   acc = None
   bar = tqdm.tqdm(total=t.num_steps, initial=start, desc='train', unit='step',
