@@ -354,6 +354,32 @@ def test_goal_offset_points_from_the_location_to_the_goal_maps_soft_argmax():
   assert angle.shape == (2, config.data.angle_bins) and np.all(np.isfinite(angle))
 
 
+def test_one_hidden_state_serves_many_candidate_locations():
+  """The angle and length heads read one pair's `h` (one row) for B candidate locations
+  as they read B repeated rows, and the location features computed once (passed to both
+  heads) are those each head computes alone."""
+  config, model, params = _tiny_with_local_heads(glimpse=8, goal_offset=True)
+  rng = np.random.default_rng(1)
+  size = config.render.height
+  before, after = (rng.integers(0, 256, (1, size, size, 3), dtype=np.uint8) for _ in range(2))
+  apply = lambda method, *args: model.apply({'params': params}, *args, method=method)
+  h = apply(poke_model.PokeModel.inverse_hidden,
+            *apply(poke_model.PokeModel.encode_pair, before, after), before, after)
+  location = jnp.array([0, 19, 20 * 10 + 5, 399])
+  angle = jnp.array([0, 3, 17, 35]) % config.data.angle_bins
+  h_rows = jnp.repeat(h, 4, 0)
+  features = apply(poke_model.PokeModel.location_features, h, location)
+  np.testing.assert_allclose(
+      features, apply(poke_model.PokeModel.location_features, h_rows, location), atol=1e-6)
+  for method, args in ((poke_model.PokeModel.angle_logits, (location,)),
+                       (poke_model.PokeModel.length_logits, (location, angle))):
+    repeated = apply(method, h_rows, *args)
+    assert repeated.shape[0] == 4 and np.all(np.isfinite(repeated))
+    np.testing.assert_allclose(apply(method, h, *args), repeated, atol=1e-5)
+    np.testing.assert_allclose(apply(method, h, *args, features), repeated, atol=1e-5)
+  assert not np.allclose(features[0], features[1])   # The features do depend on the location.
+
+
 def test_glimpse_reads_both_images_pixels_around_the_location():
   """`model.glimpse`: the angle and length heads read both images' g x g pixels centred on
   the location bin's centre, moved inside the image at its edges; `h` needs the images."""

@@ -119,6 +119,15 @@ def keypoints(maps: jax.Array, scale: jax.Array) -> jax.Array:
   return jnp.einsum('bpc,pk->bck', weights, grid).reshape(b, 2 * c)
 
 
+def _per_location(fn, rows: jax.Array, *per_location: jax.Array) -> jax.Array:
+  """fn(row, *args) for each location's arguments [B, ...]: `rows` [B, ...] pairs with
+  them one to one, or its one row [1, ...] serves all B (candidate locations of one
+  image pair, read without repeating the row)."""
+  if rows.shape[0] == 1 and per_location[0].shape[0] != 1:
+    return jax.vmap(fn, in_axes=(None,) + (0,) * len(per_location))(rows[0], *per_location)
+  return jax.vmap(fn)(rows, *per_location)
+
+
 class InverseModel(nn.Module):
   """Predicts (location, angle, length) bin logits from two feature vectors."""
   num_locations: int = 400
@@ -222,7 +231,7 @@ class InverseModel(nn.Module):
 
   def _window(self, h, location):
     """Both images' g x g pixels [B, 2, g, g, 3] centred on each location bin's centre
-    (moved inside the image at its edges)."""
+    (moved inside the image at its edges); `h` has B rows or one for all B locations."""
     height, width = self.image_size
     g = self.glimpse
     start = self._trunks_width + self._maps_width
@@ -231,8 +240,8 @@ class InverseModel(nn.Module):
                                     height, width)
     corner = jnp.round(centre - (g - 1) / 2).astype(jnp.int32)
     corner = jnp.clip(corner, 0, jnp.array([height - g, width - g]))
-    return jax.vmap(lambda im, c: jax.lax.dynamic_slice(
-        im, (0, c[0], c[1], 0), (2, g, g, 3)))(images, corner)
+    return _per_location(lambda im, c: jax.lax.dynamic_slice(
+        im, (0, c[0], c[1], 0), (2, g, g, 3)), images, corner)
 
   def _glimpse(self, h, location):
     """Features [B, hidden / 2] of both images' window around the location (`_window`)
@@ -250,7 +259,8 @@ class InverseModel(nn.Module):
     return (index * 2 + 1) * mh // (2 * self.grid), (index * 2 + 1) * mw // (2 * self.grid)
 
   def _local(self, h, location):
-    """Both maps' 3 x 3 cells around each location bin's cell, flattened: [B, 18 C]."""
+    """Both maps' 3 x 3 cells around each location bin's cell, flattened: [B, 18 C] (`h`
+    has B rows or one for all B locations)."""
     mh, mw, _ = self.local_map
     maps = self._maps(h)
     row, col = jnp.divmod(location, self.grid)
@@ -258,7 +268,7 @@ class InverseModel(nn.Module):
     offsets = jnp.arange(-1, 2)
     rows = jnp.clip(cell_rows[row][:, None] + offsets, 0, mh - 1)
     cols = jnp.clip(cell_cols[col][:, None] + offsets, 0, mw - 1)
-    window = jax.vmap(lambda m, r, k: m[:, r][:, :, k])(maps, rows, cols)
+    window = _per_location(lambda m, r, k: m[:, r][:, :, k], maps, rows, cols)
     return window.reshape(window.shape[0], -1)
 
   def _cell_logits(self, layers, h):
@@ -280,17 +290,31 @@ class InverseModel(nn.Module):
     size = jnp.linalg.norm(offset, axis=-1, keepdims=True)
     return jnp.concatenate([offset, offset / jnp.maximum(size, 1e-3), size], -1)
 
-  def _head_input(self, h, location, onehot):
-    """What the angle and length heads read: their trunk's output, the conditioning bins
-    (one-hot) and, with `local_map`, both maps around the location (and with
-    `goal_offset`, the offset to the goal map's soft-argmax)."""
-    trunk = h[:, self._trunks_width - self.hidden:self._trunks_width]
-    parts = [trunk, onehot] + ([self._local(h, location)] if self.local_map else [])
+  def location_features(self, h, location):
+    """What the angle and length heads read about the location bins [B] besides the trunk
+    and the bins: with `local_map` both maps around each location, with `goal_offset` the
+    offset to the goal map's soft-argmax, with `glimpse` the window's features; [B, F]
+    (F = 0 without them). `h` has B rows, or one row for B candidate locations of one
+    pair (it is not repeated). Both heads read the same features of one location:
+    computed once, they can be passed to `angle_logits` and `length_logits`."""
+    parts = [self._local(h, location)] if self.local_map else []
     if self.goal_offset:
-      parts.append(self._goal_offset(h, location).astype(trunk.dtype))
+      parts.append(self._goal_offset(h, location).astype(h.dtype))
     if self.glimpse:
       parts.append(self._glimpse(h, location))
+    if not parts:
+      return jnp.zeros((location.shape[0], 0), h.dtype)
     return jnp.concatenate(parts, -1)
+
+  def _head_input(self, h, location, onehot, features):
+    """What the angle and length heads read: their trunk's output, the conditioning bins
+    (one-hot) and the location's features (`location_features`, computed here when
+    None)."""
+    if features is None:
+      features = self.location_features(h, location)
+    trunk = h[:, self._trunks_width - self.hidden:self._trunks_width]
+    trunk = jnp.broadcast_to(trunk, (onehot.shape[0], self.hidden))
+    return jnp.concatenate([trunk, onehot, features.astype(trunk.dtype)], -1)
 
   def location_logits(self, h):
     logits = self.location_head(h[:, :self.hidden])   # The trunk's part of h.
@@ -301,22 +325,26 @@ class InverseModel(nn.Module):
     per_bin = cell_logits[:, rows][:, :, cols]           # [B, grid, grid]
     return logits + per_bin.reshape(per_bin.shape[0], -1).astype(logits.dtype)
 
-  def angle_logits(self, h, location):
+  def angle_logits(self, h, location, features=None):
+    """Angle logits [B, angles] given location bins [B] (`h`: B rows or one)."""
     onehot = jax.nn.one_hot(location, self.num_locations, dtype=h.dtype)
-    return self._mlp(self.angle_head, self._head_input(h, location, onehot))
+    return self._mlp(self.angle_head, self._head_input(h, location, onehot, features))
 
-  def length_logits(self, h, location, angle):
+  def length_logits(self, h, location, angle, features=None):
+    """Length logits [B, lengths + 1] given location and angle bins [B] (`h`: B rows or
+    one)."""
     onehot = jnp.concatenate([jax.nn.one_hot(location, self.num_locations, dtype=h.dtype),
                               jax.nn.one_hot(angle, self.num_angles, dtype=h.dtype)], -1)
-    return self._mlp(self.length_head, self._head_input(h, location, onehot))
+    return self._mlp(self.length_head, self._head_input(h, location, onehot, features))
 
   def __call__(self, x_t, x_next, location, angle, train: bool = False, before=None,
                after=None):
     """Teacher-forced logits given the true location and angle bins [B] (the images
     `before` and `after` are read with `glimpse` only)."""
     h = self.hidden_state(x_t, x_next, train, before, after)
-    return (self.location_logits(h), self.angle_logits(h, location),
-            self.length_logits(h, location, angle))
+    features = self.location_features(h, location)
+    return (self.location_logits(h), self.angle_logits(h, location, features),
+            self.length_logits(h, location, angle, features))
 
 
 class ForwardModel(nn.Module):
@@ -491,10 +519,12 @@ class PokeModel(nn.Module):
     in_views = lambda bins, perm: bins if n == 1 else perm[:, bins].reshape(-1)  # [n B]
     loc_probs = mean_probs(self.inverse.location_logits(h), loc_perm)
     loc = pick(loc_probs, keys[0])
-    ang_probs = mean_probs(self.inverse.angle_logits(h, in_views(loc, loc_perm)), ang_perm)
+    loc_views = in_views(loc, loc_perm)
+    features = self.inverse.location_features(h, loc_views)
+    ang_probs = mean_probs(self.inverse.angle_logits(h, loc_views, features), ang_perm)
     ang = pick(ang_probs, keys[1])
     len_probs = mean_probs(self.inverse.length_logits(
-        h, in_views(loc, loc_perm), in_views(ang, ang_perm)))
+        h, loc_views, in_views(ang, ang_perm), features))
     length = (most_likely_length(jnp.log(len_probs)) if keys[2] is None
               else pick(len_probs, keys[2]))
     return (loc, ang, length), (loc_probs, ang_probs, len_probs)
@@ -512,11 +542,14 @@ class PokeModel(nn.Module):
   def location_logits(self, h):
     return self.inverse.location_logits(h)
 
-  def angle_logits(self, h, location):
-    return self.inverse.angle_logits(h, location)
+  def location_features(self, h, location):
+    return self.inverse.location_features(h, location)
 
-  def length_logits(self, h, location, angle):
-    return self.inverse.length_logits(h, location, angle)
+  def angle_logits(self, h, location, features=None):
+    return self.inverse.angle_logits(h, location, features)
+
+  def length_logits(self, h, location, angle, features=None):
+    return self.inverse.length_logits(h, location, angle, features)
 
   def forward(self, x_t, u):
     """Forward model on features: predicted x_t+1 for normalized pokes u."""

@@ -162,12 +162,13 @@ def make_planner(name: str, world: world_lib.PokeWorld,
               obs.goal_rgb[None])
     n, temp = fs.num_samples, fs.temperature
     k1, k2, k3 = jax.random.split(k_model, 3)
-    h_n = jnp.repeat(h, n, 0)
     loc_logits = apply(params, poke_model.PokeModel.location_logits, h)
     loc = jax.random.categorical(k1, loc_logits[0] / temp, shape=(n,))
+    # One h (one row) for the n candidate locations: the heads read it without repeating it.
+    features = apply(params, poke_model.PokeModel.location_features, h, loc)
     ang = jax.random.categorical(k2, apply(params, poke_model.PokeModel.angle_logits,
-                                           h_n, loc) / temp)
-    len_logits = apply(params, poke_model.PokeModel.length_logits, h_n, loc, ang)
+                                           h, loc, features) / temp)
+    len_logits = apply(params, poke_model.PokeModel.length_logits, h, loc, ang, features)
     executable = jnp.arange(bins.no_poke + 1) < bins.no_poke
     length = jax.random.categorical(k3, jnp.where(executable, len_logits / temp, -jnp.inf))
     u1, u2, u3 = jax.random.split(k_uniform, 3)
@@ -183,9 +184,11 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     best = jnp.argmin(cost)
     # The inverse model's own verdict, decoded greedily, decides 'no poke' as in greedy.
     top_loc = jnp.argmax(loc_logits, -1)
-    top_ang = jnp.argmax(apply(params, poke_model.PokeModel.angle_logits, h, top_loc), -1)
+    top_features = apply(params, poke_model.PokeModel.location_features, h, top_loc)
+    top_ang = jnp.argmax(apply(params, poke_model.PokeModel.angle_logits, h, top_loc,
+                               top_features), -1)
     top_len = poke_model.most_likely_length(apply(
-        params, poke_model.PokeModel.length_logits, h, top_loc, top_ang))
+        params, poke_model.PokeModel.length_logits, h, top_loc, top_ang, top_features))
     return candidates[best], top_len[0] == bins.no_poke
 
   def random(params, obs, key):
