@@ -13,7 +13,13 @@ import pytest
 
 from conftest import ROOT
 from conftest import tiny_train_config
+from poke_jax.configs import default
+from poke_jax.data import dataset
 from poke_jax.evaluation import checkpoints
+from poke_jax.models import losses
+from poke_jax.models import networks
+from poke_jax.models import poke_model
+from poke_jax.training import input_pipeline
 from poke_jax.training import trainer
 
 
@@ -75,6 +81,79 @@ def test_killed_run_resumes_to_the_same_parameters(tiny_dataset, tmp_path, mode)
     np.testing.assert_array_equal(x, y)
   best = [json.loads((tmp_path / w / 'best.json').read_text()) for w in ('whole', 'killed')]
   assert best[0] == best[1]
+
+
+def test_far_goals_are_later_scenes_of_the_same_episode(tiny_dataset):
+  """`train.goal_pokes` K: a far goal's after-image is that of a later pair of the same
+  episode, 1 to K - 1 pokes on (the scene 2 to K pokes after the before-image), chained
+  image by image; no-poke pairs keep their own; the choice is a pure function of the
+  step."""
+  config, data_dir, _ = tiny_dataset
+  source = dataset.load(data_dir)['train']
+  no_poke = config.data.length_bins
+  goals = input_pipeline.Goals(source, 3, 0.5, no_poke, seed=0)
+  examples = [source[i] for i in range(len(source))]
+  where = {(int(e['episode_id']), int(e['step'])): i for i, e in enumerate(examples)}
+  for i, e in enumerate(examples):        # Pair t's after-image is pair t + 1's before-image.
+    later = where.get((int(e['episode_id']), int(e['step']) + 1))
+    if later is not None:
+      np.testing.assert_array_equal(e['image_after'], examples[later]['image_before'])
+  indices = np.arange(len(source))
+  far_pairs = 0
+  for step in range(4):
+    after = goals.after(step, indices)
+    np.testing.assert_array_equal(after, goals.after(step, indices))
+    far = after != indices
+    far_pairs += far.sum()
+    for i, j in zip(indices[far], after[far]):
+      a, b = examples[i], examples[j]
+      assert int(a['length_bin']) != no_poke and a['episode_id'] == b['episode_id']
+      assert 1 <= int(b['step']) - int(a['step']) <= 2
+  movable = sum(int(e['length_bin']) != no_poke and int(e['step']) < 2 for e in examples)
+  assert 0.3 < far_pairs / (4 * movable) < 0.7
+  assert not (input_pipeline.Goals(source, 3, 0.0, no_poke, 0).after(0, indices) != indices).any()
+
+
+@pytest.mark.parametrize('mode', ['device', 'host'])
+def test_training_with_far_goals_masks_the_forward_term(tiny_dataset, tmp_path, mode):
+  """Both input paths train with far goals (the same batches) and the forward term
+  averages over the one-poke pairs alone."""
+  _, data_dir, _ = tiny_dataset
+  config = tiny_train_config(data_dir, data_on_device=mode, goal_pokes=3, goal_fraction=1.0,
+                             log_every=1, num_steps=2)
+  trainer.train_and_evaluate(config, tmp_path / mode)
+  rows = [json.loads(l) for l in (tmp_path / mode / 'metrics.jsonl').read_text().splitlines()]
+  assert all(np.isfinite(r['loss']) for r in rows)
+  assert [r['step'] for r in rows if 'split' not in r] == [1, 2]
+  with pytest.raises(ValueError, match='train.goal_pokes=0'):
+    trainer.validate(tiny_train_config(data_dir, goal_pokes=0), 1)
+  with pytest.raises(ValueError, match='train.goal_fraction=1.5'):
+    trainer.validate(tiny_train_config(data_dir, goal_fraction=1.5), 1)
+
+
+def test_forward_term_skips_far_goals():
+  """With `one_poke` in the batch, L_fwd is the mean over the pairs it marks."""
+  config = default.get_config('tiny')
+  model = networks.make_model(config)
+  params = networks.init_params(model, jax.random.PRNGKey(0))
+  rng = np.random.default_rng(3)
+  h, w = config.render.height, config.render.width
+  batch = dict(image_before=rng.integers(0, 256, (4, h, w, 3), dtype=np.uint8),
+               image_after=rng.integers(0, 256, (4, h, w, 3), dtype=np.uint8),
+               location_bin=np.array([1, 2, 3, 4]), angle_bin=np.array([0, 1, 2, 3]),
+               length_bin=np.array([0, 1, 2, 3]),
+               poke=np.tile(np.array([0.0, 0.0, 0.5, 0.04], np.float32), (4, 1)),
+               executed=np.ones(4, bool))
+  forward = lambda b: float(losses.joint_loss(params, model, b, 0.1)[1]['forward_loss'])
+  marked = dict(batch, one_poke=np.array([True, True, False, False]))
+  first_two = {k: v[:2] for k, v in batch.items()}
+  # The unit (the after-features' mean length) is the whole batch's, so rescale by it.
+  x_next = model.apply({'params': params}, batch['image_before'], batch['image_after'],
+                       method=poke_model.PokeModel.encode_pair)[1]
+  norms = np.linalg.norm(np.asarray(x_next, np.float64), axis=-1)
+  np.testing.assert_allclose(forward(marked) * norms.mean(),
+                             forward(first_two) * norms[:2].mean(), rtol=1e-4)
+  assert forward(dict(batch, one_poke=np.ones(4, bool))) == pytest.approx(forward(batch))
 
 
 def test_non_finite_loss_names_the_step(tiny_dataset, tmp_path):

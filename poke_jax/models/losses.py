@@ -85,7 +85,15 @@ def joint_loss(params, model: poke_model.PokeModel, batch: dict, fwd_weight: flo
   inverse = l_loc + l_ang + l_len
   target = jax.lax.stop_gradient(x_next.astype(jnp.float32))
   unit = jnp.maximum(jnp.mean(jnp.linalg.norm(target, axis=-1)), 1e-6)
-  forward = jnp.mean(jnp.sum(jnp.abs(x_pred.astype(jnp.float32) - target), -1)) / unit
+  # Pairs whose after-image is a goal several pokes away (`train.goal_pokes`) are no
+  # forward-model example of the poke: the forward term averages over the others.
+  one_poke = batch.get('one_poke')
+  per_pair = jnp.sum(jnp.abs(x_pred.astype(jnp.float32) - target), -1)
+  if one_poke is None:
+    forward = jnp.mean(per_pair) / unit
+  else:
+    w = one_poke.astype(jnp.float32)
+    forward = jnp.sum(per_pair * w) / jnp.maximum(w.sum(), 1.0) / unit
   forward_term = fwd_weight * forward
   loss = inverse + forward_term
   # 'No poke' as the planners decode it (`most_likely_length`): probability at least 1/2.

@@ -80,6 +80,54 @@ def read_all(source, chunk: int = 4096) -> dict[str, np.ndarray]:
   return {k: np.concatenate([p[k] for p in parts]) for k in TRAIN_FEATURES}
 
 
+def _scalars(source, names, chunk: int = 4096) -> dict[str, np.ndarray]:
+  """Scalar features `names` [N] of every pair of a source, read in chunks."""
+  out = {name: np.empty(len(source), np.int64) for name in names}
+  for i in range(0, len(source), chunk):
+    for j, ex in enumerate(source.__getitems__(list(range(i, min(i + chunk, len(source)))))):
+      for name in names:
+        out[name][i + j] = int(ex[name])
+  return out
+
+
+def successors(episode: np.ndarray, step: np.ndarray, horizon: int) -> np.ndarray:
+  """[N, horizon] int64 of pairs' `episode` and `step` [N]: column c of row i is the index
+  of the pair c pokes after pair i in the same episode (whose after-image shows the scene
+  c + 1 pokes after pair i's before-image), -1 where there is none; column 0 is i."""
+  where = {(e, s): i for i, (e, s) in enumerate(zip(episode.tolist(), step.tolist()))}
+  return np.asarray([[where.get((e, s + c), -1) for c in range(horizon)]
+                     for e, s in zip(episode.tolist(), step.tolist())],
+                    np.int64).reshape(len(episode), horizon)
+
+
+class Goals:
+  """Far goals for training (`train.goal_pokes` K > 1): a share `fraction` of a batch's
+  pairs whose poke moved something keep their before-image and labels, but their
+  after-image is that of the pair c pokes later in the same episode (c uniform over
+  1 .. K - 1, among those the episode has): the scene 2 to K pokes after the
+  before-image, a goal labelled with the first poke towards it. One-poke pairs never
+  show a goal farther than one poke moves an object, which is what planning towards far
+  goals asks the inverse model to read."""
+
+  def __init__(self, source, horizon: int, fraction: float, no_poke_bin: int, seed: int):
+    fields = _scalars(source, ('episode_id', 'step', 'length_bin'))
+    self.table = successors(fields['episode_id'], fields['step'], horizon)
+    self.table[fields['length_bin'] == no_poke_bin, 1:] = -1   # No later poke follows from it.
+    self.fraction, self.seed = float(fraction), int(seed)
+
+  def after(self, step: int, indices: np.ndarray) -> np.ndarray:
+    """The after-image's pair index for each of step `step`'s pairs `indices` (a pure
+    function of the seed and step, as the batch indices are)."""
+    rng = np.random.default_rng([self.seed, step, 7])
+    rows = self.table[indices]
+    later = rows[:, 1:] >= 0
+    count = later.sum(1)
+    far = (rng.random(len(indices)) < self.fraction) & (count > 0)
+    pick = np.floor(rng.random(len(indices)) * np.maximum(count, 1)).astype(np.int64)
+    column = 1 + np.argmax(np.cumsum(later, 1) > pick[:, None], 1)   # The pick-th later pair.
+    return np.where(far, rows[np.arange(len(indices)), np.where(far, column, 0)], indices)
+
+
 def nbytes(source) -> int:
   """Bytes of the training features of the whole source (from one example)."""
   ex = source[0]
@@ -89,8 +137,10 @@ def nbytes(source) -> int:
 class HostBatches:
   """Prefetching iterator of device batches for steps start, start + 1, ..."""
 
-  def __init__(self, source, seed, batch_size, start_step, put, prefetch: int = 2):
-    """`put` makes device arrays of a host batch (e.g. `trainer.global_array`)."""
+  def __init__(self, source, seed, batch_size, start_step, put, prefetch: int = 2,
+               goals: Goals | None = None):
+    """`put` makes device arrays of a host batch (e.g. `trainer.global_array`); `goals`
+    (None: every pair as stored) gives far goals' after-images."""
     self._queue = queue.Queue(maxsize=prefetch)
     self._stop = threading.Event()
 
@@ -98,7 +148,12 @@ class HostBatches:
       step = start_step
       try:
         while not self._stop.is_set():
-          batch = read(source, batch_indices(seed, step, batch_size, len(source)))
+          indices = batch_indices(seed, step, batch_size, len(source))
+          batch = read(source, indices)
+          if goals is not None:
+            after = goals.after(step, indices)
+            batch['image_after'] = read(source, after)['image_after']
+            batch['one_poke'] = after == indices
           self._queue.put(put(batch))
           step += 1
       except Exception as e:  # pylint: disable=broad-except
@@ -122,6 +177,13 @@ class HostBatches:
       pass
 
 
-def gather(data: dict[str, jax.Array], indices: jax.Array) -> dict[str, jax.Array]:
-  """On-device batch: data[indices] for every feature (inside jit)."""
-  return {k: jnp.take(v, indices, axis=0) for k, v in data.items()}
+def gather(data: dict[str, jax.Array], indices: jax.Array,
+           after: jax.Array | None = None) -> dict[str, jax.Array]:
+  """On-device batch: data[indices] for every feature (inside jit); with `after` (far
+  goals, `Goals.after`), the after-images of pairs `after` and `one_poke` marking the
+  pairs whose after-image is their own."""
+  batch = {k: jnp.take(v, indices, axis=0) for k, v in data.items()}
+  if after is not None:
+    batch['image_after'] = jnp.take(data['image_after'], after, axis=0)
+    batch['one_poke'] = after == indices
+  return batch

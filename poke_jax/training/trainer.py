@@ -171,6 +171,11 @@ def validate(config, num_devices: int) -> None:
       raise ValueError(f'train.{name}={t[name]} must be positive')
   if t.get('num_examples', 0) < 0:
     raise ValueError(f'train.num_examples={t.num_examples} must be 0 (all) or positive')
+  if int(t.get('goal_pokes', 1)) != t.get('goal_pokes', 1) or t.get('goal_pokes', 1) < 1:
+    raise ValueError(f'train.goal_pokes={t.goal_pokes} must be a whole number of pokes, '
+                     f'at least 1 (1: every goal one poke away)')
+  if not 0 <= t.get('goal_fraction', 0.0) <= 1:
+    raise ValueError(f'train.goal_fraction={t.goal_fraction} must lie in [0, 1]')
   if t.data_on_device not in ('auto', 'device', 'host'):
     raise ValueError(f'unknown train.data_on_device {t.data_on_device!r}: choose auto, '
                      f'device or host')
@@ -301,22 +306,33 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   on_device = t.data_on_device == 'device' or (
       t.data_on_device == 'auto' and input_pipeline.nbytes(train_source) <= t.max_device_bytes)
   step_fn = functools.partial(train_step, config)
+  goals = None
+  if t.get('goal_pokes', 1) > 1:
+    goals = input_pipeline.Goals(train_source, t.goal_pokes, t.goal_fraction,
+                                 config.data.length_bins, config.seed)
   if on_device:
     data = global_array(input_pipeline.read_all(train_source), replicated)
 
-    def device_step(state, data, indices):
-      batch = jax.lax.with_sharding_constraint(input_pipeline.gather(data, indices),
+    def device_step(state, data, indices, after=None):
+      batch = jax.lax.with_sharding_constraint(input_pipeline.gather(data, indices, after),
                                                batch_sharding)
       return step_fn(state, batch)
 
     jitted = jax.jit(device_step, donate_argnums=0, compiler_options=step_options())
-    next_batch = lambda step: (data, global_array(input_pipeline.batch_indices(
-        config.seed, step, t.batch_size, len(train_source)), replicated))
+
+    def next_batch(step):
+      indices = input_pipeline.batch_indices(config.seed, step, t.batch_size,
+                                             len(train_source))
+      if goals is None:
+        return data, global_array(indices, replicated)
+      return data, *global_array((indices, goals.after(step, indices)), replicated)
+
     batches = None
   else:
     jitted = jax.jit(step_fn, donate_argnums=0, compiler_options=step_options())
     batches = input_pipeline.HostBatches(train_source, config.seed, t.batch_size, start,
-                                         lambda b: global_array(b, batch_sharding))
+                                         lambda b: global_array(b, batch_sharding),
+                                         goals=goals)
     next_batch = lambda step: (next(batches),)
 
   best = BestParams(workdir, t.best_metric, primary)
@@ -418,7 +434,7 @@ def _flatten(tree: dict, prefix: str = '') -> dict:
 # Config fields younger than some runs, with the values that those runs were trained
 # with: a config.json without them reads as these.
 ADDED_FIELDS = {'sim.world': 'arena', 'sim.poke_reach': 0.0, 'train.num_examples': 0,
-                'model.split_trunk': False}
+                'model.split_trunk': False, 'train.goal_pokes': 1, 'train.goal_fraction': 0.5}
 
 
 def _config_changes(config, workdir: pathlib.Path) -> dict:
