@@ -99,32 +99,43 @@ def test_far_goals_are_later_scenes_of_the_same_episode(tiny_dataset):
     if later is not None:
       np.testing.assert_array_equal(e['image_after'], examples[later]['image_before'])
   indices = np.arange(len(source))
-  far_pairs = 0
+  far_pairs, gaps, draws = 0, set(), []
   for step in range(4):
     after = goals.after(step, indices)
-    np.testing.assert_array_equal(after, goals.after(step, indices))
+    again = input_pipeline.Goals(source, 3, 0.5, no_poke, seed=0).after(step, indices)
+    np.testing.assert_array_equal(after, again)
+    draws.append(after)
     far = after != indices
     far_pairs += far.sum()
     for i, j in zip(indices[far], after[far]):
       a, b = examples[i], examples[j]
       assert int(a['length_bin']) != no_poke and a['episode_id'] == b['episode_id']
-      assert 1 <= int(b['step']) - int(a['step']) <= 2
+      gaps.add(int(b['step']) - int(a['step']))
+  assert gaps == {1, 2}
+  assert any((draws[0] != d).any() for d in draws[1:])
   movable = sum(int(e['length_bin']) != no_poke and int(e['step']) < 2 for e in examples)
   assert 0.3 < far_pairs / (4 * movable) < 0.7
   assert not (input_pipeline.Goals(source, 3, 0.0, no_poke, 0).after(0, indices) != indices).any()
 
 
-@pytest.mark.parametrize('mode', ['device', 'host'])
-def test_training_with_far_goals_masks_the_forward_term(tiny_dataset, tmp_path, mode):
-  """Both input paths train with far goals (the same batches) and the forward term
-  averages over the one-poke pairs alone."""
+def test_training_with_far_goals_reads_them_on_both_input_paths(tiny_dataset, tmp_path):
+  """Both input paths train on the same far goals (the same losses), which change what
+  training sees (the losses differ from those of a share 0, which is one-poke pairs)."""
   _, data_dir, _ = tiny_dataset
-  config = tiny_train_config(data_dir, data_on_device=mode, goal_pokes=3, goal_fraction=1.0,
-                             log_every=1, num_steps=2)
-  trainer.train_and_evaluate(config, tmp_path / mode)
-  rows = [json.loads(l) for l in (tmp_path / mode / 'metrics.jsonl').read_text().splitlines()]
-  assert all(np.isfinite(r['loss']) for r in rows)
-  assert [r['step'] for r in rows if 'split' not in r] == [1, 2]
+
+  def losses_of(name, mode, fraction):
+    config = tiny_train_config(data_dir, data_on_device=mode, goal_pokes=3,
+                               goal_fraction=fraction, log_every=1, num_steps=2)
+    trainer.train_and_evaluate(config, tmp_path / name)
+    rows = [json.loads(l) for l in (tmp_path / name / 'metrics.jsonl').read_text().splitlines()]
+    train_rows = [r for r in rows if 'split' not in r]
+    assert [r['step'] for r in train_rows] == [1, 2]
+    return np.array([[r['loss'], r['forward_loss']] for r in train_rows])
+
+  device, host = losses_of('device', 'device', 1.0), losses_of('host', 'host', 1.0)
+  np.testing.assert_allclose(device, host, rtol=1e-4)
+  one_poke = losses_of('one_poke', 'device', 0.0)
+  assert np.all(np.isfinite(device)) and not np.allclose(device[0], one_poke[0], rtol=1e-4)
   with pytest.raises(ValueError, match='train.goal_pokes=0'):
     trainer.validate(tiny_train_config(data_dir, goal_pokes=0), 1)
   with pytest.raises(ValueError, match='train.goal_fraction=1.5'):

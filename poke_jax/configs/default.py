@@ -141,9 +141,10 @@ def train_config() -> ml_collections.ConfigDict:
       grad_clip=1.0,
       weight_decay=0.0,             # AdamW's decoupled decay on kernels (0: Adam).
       # Far goals: with goal_pokes K > 1, a share goal_fraction of the pairs whose poke
-      # moved something show as after-image the scene 2 to K pokes later in the same
-      # episode, labelled with the first poke (input_pipeline.Goals); the forward term
-      # skips them. 1: every goal one poke away, as in the paper.
+      # moved something (and that are not their episode's last) show as after-image the
+      # scene 2 to K pokes later in the same episode, labelled with the first poke
+      # (input_pipeline.Goals); the forward term skips them. 1: every goal one poke
+      # away, as in the paper.
       goal_pokes=1,
       goal_fraction=0.5,
       augment='none',               # A group of the arena's symmetries moving each pair:

@@ -102,12 +102,13 @@ def successors(episode: np.ndarray, step: np.ndarray, horizon: int) -> np.ndarra
 
 class Goals:
   """Far goals for training (`train.goal_pokes` K > 1): a share `fraction` of a batch's
-  pairs whose poke moved something keep their before-image and labels, but their
-  after-image is that of the pair c pokes later in the same episode (c uniform over
-  1 .. K - 1, among those the episode has): the scene 2 to K pokes after the
-  before-image, a goal labelled with the first poke towards it. One-poke pairs never
-  show a goal farther than one poke moves an object, which is what planning towards far
-  goals asks the inverse model to read."""
+  pairs whose poke moved something and whose episode goes on after them (an episode's
+  last pair has no later one) keep their before-image and labels, but their after-image
+  is that of the pair c pokes later in the same episode (c uniform over the 1 .. K - 1
+  the episode has): the scene 2 to K pokes after the before-image, a goal labelled with
+  the first poke towards it. One-poke pairs never show a goal farther than one poke
+  moves an object, which is what planning towards far goals asks the inverse model to
+  read. Building the table reads every pair of the source once."""
 
   def __init__(self, source, horizon: int, fraction: float, no_poke_bin: int, seed: int):
     fields = _scalars(source, ('episode_id', 'step', 'length_bin'))
