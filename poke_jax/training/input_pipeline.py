@@ -69,25 +69,20 @@ class Head:
     return getattr(self.source, name)
 
 
-def read(source, indices) -> dict[str, np.ndarray]:
-  """Stacks the training features of `indices` of a TFDS data source."""
+# What `Goals` reads of every pair.
+GOAL_FEATURES = ('episode_id', 'step', 'length_bin')
+
+
+def read(source, indices, features=TRAIN_FEATURES) -> dict[str, np.ndarray]:
+  """Stacks `features` (the training features) of `indices` of a TFDS data source."""
   examples = source.__getitems__(list(map(int, indices)))
-  return {k: np.stack([e[k] for e in examples]) for k in TRAIN_FEATURES}
+  return {k: np.stack([e[k] for e in examples]) for k in features}
 
 
-def read_all(source, chunk: int = 4096) -> dict[str, np.ndarray]:
-  parts = [read(source, range(i, min(i + chunk, len(source)))) for i in range(0, len(source), chunk)]
-  return {k: np.concatenate([p[k] for p in parts]) for k in TRAIN_FEATURES}
-
-
-def _scalars(source, names, chunk: int = 4096) -> dict[str, np.ndarray]:
-  """Scalar features `names` [N] of every pair of a source, read in chunks."""
-  out = {name: np.empty(len(source), np.int64) for name in names}
-  for i in range(0, len(source), chunk):
-    for j, ex in enumerate(source.__getitems__(list(range(i, min(i + chunk, len(source)))))):
-      for name in names:
-        out[name][i + j] = int(ex[name])
-  return out
+def read_all(source, chunk: int = 4096, features=TRAIN_FEATURES) -> dict[str, np.ndarray]:
+  parts = [read(source, range(i, min(i + chunk, len(source))), features)
+           for i in range(0, len(source), chunk)]
+  return {k: np.concatenate([p[k] for p in parts]) for k in features}
 
 
 def successors(episode: np.ndarray, step: np.ndarray, horizon: int) -> np.ndarray:
@@ -108,10 +103,12 @@ class Goals:
   the episode has): the scene 2 to K pokes after the before-image, a goal labelled with
   the first poke towards it. One-poke pairs never show a goal farther than one poke
   moves an object, which is what planning towards far goals asks the inverse model to
-  read. Building the table reads every pair of the source once."""
+  read."""
 
-  def __init__(self, source, horizon: int, fraction: float, no_poke_bin: int, seed: int):
-    fields = _scalars(source, ('episode_id', 'step', 'length_bin'))
+  def __init__(self, source, horizon: int, fraction: float, no_poke_bin: int, seed: int,
+               fields: dict[str, np.ndarray] | None = None):
+    """`fields`: the source's GOAL_FEATURES where already read (`read_all`), else read."""
+    fields = read_all(source, features=GOAL_FEATURES) if fields is None else fields
     self.table = successors(fields['episode_id'], fields['step'], horizon)
     self.table[fields['length_bin'] == no_poke_bin, 1:] = -1   # No later poke follows from it.
     self.fraction, self.seed = float(fraction), int(seed)
@@ -153,7 +150,7 @@ class HostBatches:
           batch = read(source, indices)
           if goals is not None:
             after = goals.after(step, indices)
-            batch['image_after'] = read(source, after)['image_after']
+            batch['image_after'] = read(source, after, ('image_after',))['image_after']
             batch['one_poke'] = after == indices
           self._queue.put(put(batch))
           step += 1

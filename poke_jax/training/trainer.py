@@ -306,12 +306,18 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   on_device = t.data_on_device == 'device' or (
       t.data_on_device == 'auto' and input_pipeline.nbytes(train_source) <= t.max_device_bytes)
   step_fn = functools.partial(train_step, config)
-  goals = None
-  if t.get('goal_pokes', 1) > 1:
-    goals = input_pipeline.Goals(train_source, t.goal_pokes, t.goal_fraction,
-                                 config.data.length_bins, config.seed)
+  far_goals = t.get('goal_pokes', 1) > 1
+  make_goals = lambda fields=None: input_pipeline.Goals(
+      train_source, t.goal_pokes, t.goal_fraction, config.data.length_bins, config.seed,
+      fields) if far_goals else None
   if on_device:
-    data = global_array(input_pipeline.read_all(train_source), replicated)
+    # One pass over the split: what training reads and, with far goals, what they read.
+    extra = tuple(k for k in input_pipeline.GOAL_FEATURES
+                  if far_goals and k not in input_pipeline.TRAIN_FEATURES)
+    host = input_pipeline.read_all(train_source, features=input_pipeline.TRAIN_FEATURES + extra)
+    goals = make_goals({k: host[k] for k in input_pipeline.GOAL_FEATURES} if far_goals else None)
+    data = global_array({k: host[k] for k in input_pipeline.TRAIN_FEATURES}, replicated)
+    del host
 
     def device_step(state, data, indices, after=None):
       batch = jax.lax.with_sharding_constraint(input_pipeline.gather(data, indices, after),
@@ -329,6 +335,7 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
 
     batches = None
   else:
+    goals = make_goals()
     jitted = jax.jit(step_fn, donate_argnums=0, compiler_options=step_options())
     batches = input_pipeline.HostBatches(train_source, config.seed, t.batch_size, start,
                                          lambda b: global_array(b, batch_sharding),
