@@ -69,12 +69,13 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
          if 'greedy / blob' in l]
   assert len(across) == 2 and across == own
   # Two runs evaluated together (here the same run twice): the model's planner per run.
+  # In this process, whose tiny world's episode programs the evaluation tests compiled.
   twin = tmp_path / 'twin'
   shutil.copytree(work, twin)
   evals = tmp_path / 'evals'
-  out = _run('poke_jax.experiments.evaluate', TINY, f'--workdirs={work},{twin}', f'--out={evals}',
-             '--config.eval.suites=near', '--config.eval.planners=greedy,oracle',
-             '--config.eval.num_episodes=2')
+  out = run_entry_point('evaluate', TINY, f'--workdirs={work},{twin}', f'--out={evals}',
+                        '--config.eval.suites=near', '--config.eval.planners=greedy,oracle',
+                        '--config.eval.num_episodes=2')
   assert out.returncode == 0, out.stderr[-3000:]
   stored = json.loads((evals / 'metrics.json').read_text())
   assert set(stored['near']) == {'greedy@run', 'greedy@twin', 'oracle'}

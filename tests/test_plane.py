@@ -13,7 +13,7 @@ from poke_jax.configs import default
 from poke_jax.data import dataset
 from poke_jax.sim import batched
 from poke_jax.sim import plane
-from poke_jax.sim import world as world_lib
+from poke_jax.sim import rotations
 from poke_jax.sim import worlds
 
 
@@ -25,7 +25,7 @@ def plane_world():
 
 
 def _yaw(quat):
-  return np.asarray(world_lib.yaw_from_quat(jnp.asarray(quat)))
+  return np.asarray(rotations.yaw_from_quat(jnp.asarray(quat)))
 
 
 def test_a_force_at_the_centre_moves_the_rectangle_its_length_off_centre_turns_it_beside_nothing(

@@ -7,6 +7,7 @@ import pytest
 
 from conftest import BATCH
 from poke_jax.configs import default
+from poke_jax.sim import rotations
 from poke_jax.sim import world as world_lib
 
 
@@ -90,7 +91,7 @@ def test_jittered_layout_moves_each_object_a_little(world, rollout):
   idx = world.qpos_adr[:, None]
   shift = np.linalg.norm(np.asarray(xy) - np.asarray(qpos[idx + np.arange(2)]), axis=-1)
   assert np.all(shift <= radius + 1e-6) and np.any(shift > 0)
-  heading = world_lib.yaw_from_quat(qpos[idx + 3 + np.arange(4)])
+  heading = rotations.yaw_from_quat(qpos[idx + 3 + np.arange(4)])
   turned = np.angle(np.exp(1j * (np.asarray(yaw) - np.asarray(heading))))
   assert np.all(np.abs(turned) <= turn + 1e-6)
   assert bool(upright)

@@ -21,7 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
-from poke_jax.sim import world as world_lib
+from poke_jax.sim import rotations
 
 METRICS = ('relative_location_error', 'pose_error_deg', 'num_pokes', 'success_rate',
            'stopped')
@@ -29,7 +29,7 @@ BOOTSTRAP_SAMPLES = 2000
 
 
 def _yaw(quat: np.ndarray) -> np.ndarray:
-  return np.asarray(world_lib.yaw_from_quat(np.asarray(quat)))
+  return rotations.yaw_from_quat(np.asarray(quat))
 
 
 def episode_metrics(traj: dict, long_axis: np.ndarray, success_distance: float) -> dict:

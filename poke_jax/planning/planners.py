@@ -38,6 +38,7 @@ from poke_jax.models import poke_model
 from poke_jax.sim import actions
 from poke_jax.sim import geometry
 from poke_jax.sim import render as render_lib
+from poke_jax.sim import rotations
 from poke_jax.sim import world as world_lib
 
 JITTED = ('greedy', 'forward_search', 'random', 'oracle')
@@ -204,7 +205,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
       return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots
     # Where the finger, pushing along u through the centre of mass, first touches it.
     u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
-    yaw = world_lib.yaw_from_quat(quat[obs.target])
+    yaw = rotations.yaw_from_quat(quat[obs.target])
     contact = geometry.first_touch(outline[obs.target], yaw, u, finger) - finger
     # The finger comes down a clearance behind that first touch (not behind the bounding
     # radius, which for a long object turned across the push leaves a full stroke short).

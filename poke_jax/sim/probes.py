@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from poke_jax.sim import render as render_lib
-from poke_jax.sim import world as world_lib
+from poke_jax.sim import rotations
 
 
 def _single_object_scenes(world, slots, xy, yaw):
@@ -28,7 +28,7 @@ def _single_object_scenes(world, slots, xy, yaw):
 def _pose_of(fns, state, slots):
   pos, quat = fns['pose'](state)
   idx = np.arange(len(slots))
-  return np.asarray(pos[idx, slots]), np.asarray(world_lib.yaw_from_quat(quat[idx, slots]))
+  return np.asarray(pos[idx, slots]), np.asarray(rotations.yaw_from_quat(quat[idx, slots]))
 
 
 def _wrap(angle):
@@ -97,8 +97,8 @@ def missing_pokes(world, fns, slots, batch: int, rng: np.random.Generator):
   after = _poke(fns, state, p, rng.uniform(-0.3, 0.3, batch), 0.1)
   (p0, q0), (p1, q1) = fns['pose'](state), fns['pose'](after)
   shift = np.where(mask, np.linalg.norm(np.asarray(p1 - p0), axis=-1), 0)
-  turn = np.where(mask, np.abs(_wrap(np.asarray(world_lib.yaw_from_quat(q1)
-                                                - world_lib.yaw_from_quat(q0)))), 0)
+  turn = np.where(mask, np.abs(_wrap(np.asarray(rotations.yaw_from_quat(q1)
+                                                - rotations.yaw_from_quat(q0)))), 0)
   return shift.max(1), turn.max(1)
 
 

@@ -145,10 +145,16 @@ class Renderer:
     # that face the light (one-sided, they cannot stop a ray leaving them).
     static = m.geom_bodyid[self.geom_ids] == 0
     self._moving = raycast.make_geom_set(m, self.geom_ids[~static])
-    origins, dirs = self.pixel_rays(self.default_params())
+    # One jitted program: op by op, each of the cast's operations would compile apart
+    # (seconds per renderer on a CPU).
+    static_geoms = raycast.make_geom_set(m, self.geom_ids[static])
     xmat = d.geom_xmat.reshape(-1, 3, 3)
-    self._static_hits = jax.tree_util.tree_map(np.asarray, raycast.cast(
-        raycast.make_geom_set(m, self.geom_ids[static]), d.geom_xpos, xmat, origins, dirs))
+
+    def static_hits(params, geom_xpos, geom_xmat):
+      return raycast.cast(static_geoms, geom_xpos, geom_xmat, *self.pixel_rays(params))
+
+    self._static_hits = jax.tree_util.tree_map(np.asarray, jax.jit(static_hits)(
+        self.default_params(), d.geom_xpos, xmat))
     plane_normal = xmat[:, :, 2]
     blind = (m.geom_type[self.geom_ids] == mujoco.mjtGeom.mjGEOM_PLANE) & (
         plane_normal[self.geom_ids] @ -self._light_dir >= 0)

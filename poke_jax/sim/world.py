@@ -26,6 +26,7 @@ from mujoco import mjx
 
 from poke_jax.sim import mjx_impl
 from poke_jax.sim import render as render_lib
+from poke_jax.sim import rotations
 from poke_jax.sim import scene
 
 GRAVITY = 9.81
@@ -86,12 +87,6 @@ def where(cond, a, b, whole=None):
   return jax.tree_util.tree_map(pick, whole, a, b)
 
 
-def yaw_from_quat(quat: jax.Array) -> jax.Array:
-  """Heading (rotation about world z) of [..., 4] wxyz quaternions."""
-  w, x, y, z = (quat[..., i] for i in range(4))
-  return jnp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
 def num_pools(sim: ml_collections.ConfigDict) -> int:
   """How many object pools (compiled worlds) `sim.objects` splits into."""
   names = scene.resolve_objects(sim.objects, scene.assets_path(sim))
@@ -133,6 +128,9 @@ class PokeWorld:
                                       sim.max_geom_pairs)
     m = self.mj_model
     self.mjx_model = mjx_impl.put_model(m, impl)
+    # MJX's step over a batch, jitted: the settling and poke loops share its trace (seconds
+    # of tracing each) wherever their batches have one shape.
+    self._step_batch = jax.jit(self._batch_fn(mjx.step))
     self.body_ids = np.array([m.body(f'obj{i}/{n}').id for i, n in enumerate(self.object_names)])
     self._bind_joints(m)
     self.object_mass = m.body_subtreemass[self.body_ids].astype(np.float32)
@@ -192,7 +190,7 @@ class PokeWorld:
     dyaw = jax.random.uniform(k_turn, (self.num_slots,), minval=-turn, maxval=turn)
     x, y = quat[:, 1], quat[:, 2]
     up = 1 - 2 * (x * x + y * y)         # World z of each body's z-axis.
-    return xy + shift, yaw_from_quat(quat) + dyaw, jnp.all(up > np.cos(np.radians(10)))
+    return xy + shift, rotations.yaw_from_quat(quat) + dyaw, jnp.all(up > np.cos(np.radians(10)))
 
   def _pinned(self, qpos, qvel, xfrc, mask, finger_xyz):
     """One world's qpos, qvel and xfrc_applied with the finger at `finger_xyz` at rest and
@@ -261,7 +259,7 @@ class PokeWorld:
   def _simulate(self, data: mjx.Data, busy, drive) -> tuple[mjx.Data, jax.Array]:
     """Steps each world of a batch while `busy(data, steps)` [B] holds; `drive(data, steps)`
     sets the controls before each step. Returns the data and the steps [B] each took."""
-    step = self._batch_fn(mjx.step)
+    step = self._step_batch
     # A batch of one stops when its world does (and under an outer vmap, JAX's while-loop
     # batching holds finished worlds itself): no second select over the whole state.
     hold = data.qpos.shape[0] > 1
