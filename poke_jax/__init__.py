@@ -8,3 +8,12 @@ import os as _os
 _FLAG = '--xla_cpu_enable_concurrency_optimized_scheduler=false'
 if 'xla_cpu_enable_concurrency_optimized_scheduler' not in _os.environ.get('XLA_FLAGS', ''):
   _os.environ['XLA_FLAGS'] = (_os.environ.get('XLA_FLAGS', '') + ' ' + _FLAG).strip()
+
+# XLA runs each CPU convolution on one thread, so training uses a CPU's cores through data
+# parallelism: the host's cores are JAX's CPU devices, and the trainer splits each batch
+# over them (`trainer.training_devices`). Other programs run on the first device, as with
+# one. Set `--xla_force_host_platform_device_count` yourself to choose otherwise.
+if 'xla_force_host_platform_device_count' not in _os.environ.get('XLA_FLAGS', ''):
+  _CORES = len(_os.sched_getaffinity(0)) if hasattr(_os, 'sched_getaffinity') else _os.cpu_count()
+  _os.environ['XLA_FLAGS'] = (_os.environ['XLA_FLAGS']
+                              + f' --xla_force_host_platform_device_count={_CORES or 1}')

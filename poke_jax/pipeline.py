@@ -85,7 +85,7 @@ def run(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
     stages[stage], clock = now - clock, now
     print(f'pipeline: {stage} took {stages[stage]:.1f} s', flush=True)
 
-  trainer.validate(config, len(jax.devices()))   # Bad training settings fail before data.
+  trainer.validate(config, len(trainer.training_devices(config)))  # Before any data.
   workdir.mkdir(parents=True, exist_ok=True)
   trainer.ensure_dataset(config, workdir)
   lap('generate')

@@ -52,7 +52,7 @@ def run(config: ml_collections.ConfigDict, workdir: pathlib.Path, runs: Mapping[
   runner.validate(config, suites, planners)
   workdir.mkdir(parents=True, exist_ok=True)
   start = time.perf_counter()
-  trainer.validate(config, len(jax.devices()))
+  trainer.validate(config, len(trainer.training_devices(config)))
   trainer.ensure_dataset(config, workdir)
   generated = time.perf_counter()
   summaries = train_runs(config, workdir, runs)

@@ -237,15 +237,20 @@ def _train_processes(data_dir, work, devices: int, processes: int = 1):
   return logs[0][0].read_text()
 
 
-def test_four_devices_and_two_processes_give_the_same_loss_as_one(tiny_dataset, tmp_path):
-  """Data parallelism over 4 devices of one process, and over 2 processes of 2 devices
-  each (jax.distributed on CPU, gloo collectives), trains like one device."""
+def test_one_device_and_two_processes_give_the_same_loss_as_this_host(tiny_dataset,
+                                                                     tmp_path):
+  """Training here, data-parallel over this host's cores as CPU devices, trains like one
+  device of one process, and like 2 processes of 2 devices each (jax.distributed on CPU,
+  gloo collectives)."""
   _, data_dir, _ = tiny_dataset
-  # The one-device reference trains here, with the config the entry point builds.
-  trainer.train_and_evaluate(tiny_train_config(data_dir), tmp_path / 'one')
-  rows = [json.loads(l) for l in (tmp_path / 'one' / 'metrics.jsonl').read_text().splitlines()]
-  losses = {(1, 1): [r['loss'] for r in rows if 'split' not in r]}
-  for devices, processes in ((4, 1), (2, 2)):
+  # The reference trains here, with the config the entry point builds.
+  config = tiny_train_config(data_dir)
+  here = len(trainer.training_devices(config))
+  assert here == min(len(jax.devices()), 2), here   # The tiny config's batches are even.
+  trainer.train_and_evaluate(config, tmp_path / 'here')
+  rows = [json.loads(l) for l in (tmp_path / 'here' / 'metrics.jsonl').read_text().splitlines()]
+  losses = {'here': [r['loss'] for r in rows if 'split' not in r]}
+  for devices, processes in ((1, 1), (2, 2)):
     work = tmp_path / f'd{devices}p{processes}'
     out = _train_processes(data_dir, work, devices, processes)
     summary, _ = json.JSONDecoder().raw_decode(out[out.index('{'):])
@@ -253,5 +258,5 @@ def test_four_devices_and_two_processes_give_the_same_loss_as_one(tiny_dataset, 
     rows = [json.loads(l) for l in (work / 'metrics.jsonl').read_text().splitlines()]
     losses[devices, processes] = [r['loss'] for r in rows if 'split' not in r]
     assert (work / 'checkpoints').is_dir()
-  np.testing.assert_allclose(losses[1, 1], losses[4, 1], rtol=1e-4)
-  np.testing.assert_allclose(losses[1, 1], losses[2, 2], rtol=1e-4)
+  np.testing.assert_allclose(losses['here'], losses[1, 1], rtol=1e-4)
+  np.testing.assert_allclose(losses['here'], losses[2, 2], rtol=1e-4)

@@ -82,17 +82,24 @@ def largest_shift(pos_a: np.ndarray, pos_b: np.ndarray, mask: np.ndarray) -> np.
   return np.max(np.where(mask, shift, 0.0), axis=-1)
 
 
+def mjx_devices(impl: str) -> list:
+  """The devices MJX's batches of worlds are sharded over: every local accelerator with the
+  'jax' implementation; the first device with Warp's kernels, and on a CPU, whose devices
+  are its cores for training's sake (`poke_jax/__init__.py`)."""
+  several = impl == 'jax' and jax.default_backend() != 'cpu'
+  return jax.local_devices() if several else jax.local_devices()[:1]
+
+
 class _MjxBackend:
-  """MJX on batches of worlds. With the 'jax' implementation the worlds are sharded over the
-  local devices (computation follows the sharding of the reset keys and the actions;
-  batches are padded to a multiple of the device count by `Collector`); Warp's kernels run
-  on the first device. Scenes are set up by one jitted `place` (reset samples layouts for
+  """MJX on batches of worlds, sharded over `mjx_devices` (computation follows the sharding
+  of the reset keys and the actions; batches are padded to a multiple of the device count
+  by `Collector`). Scenes are set up by one jitted `place` (reset samples layouts for
   it), so that one settling program is compiled per pool."""
 
   def __init__(self, world):
     self.world = world
     self.fns = batched.jitted(world)
-    devices = np.asarray(jax.local_devices() if world.impl == 'jax' else jax.local_devices()[:1])
+    devices = np.asarray(mjx_devices(world.impl))
     self.sharding = NamedSharding(Mesh(devices, ('worlds',)), P('worlds'))
     self.batch_multiple = devices.size
 

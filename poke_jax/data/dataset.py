@@ -19,7 +19,6 @@ import pathlib
 import shutil
 import time
 
-import jax
 import ml_collections
 import numpy as np
 import tensorflow_datasets as tfds
@@ -292,7 +291,7 @@ def generate(config, data_dir: pathlib.Path) -> str:
   backend = resolve_backend(config)
   if backend == 'mjx':
     impl = mjx_impl.resolve_impl(config.data.mjx_impl)   # Warp's kernels use one device.
-    where = f'{impl}, {jax.local_device_count() if impl == "jax" else 1} device(s)'
+    where = f'{impl}, {len(collect.mjx_devices(impl))} device(s)'
   else:
     where = f'{config.data.num_threads or os.cpu_count()} thread(s)'
   return f'[{backend}, {where}] ' + b.stats.summary(seconds, total)

@@ -195,10 +195,12 @@ def matmul_flops(fn, *args) -> float:
 
 def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float]:
   """Times `train_step` on random on-device batches of `train.batch_size` pairs, sharded
-  over all local devices as the trainer does (parameters replicated)."""
+  over the devices the trainer takes (`trainer.training_devices`; on a CPU, the host's
+  cores) in its data-parallel step (`trainer.parallel_train_step`, parameters
+  replicated)."""
   from jax.sharding import Mesh, NamedSharding, PartitionSpec as P  # pylint: disable=g-import-not-at-top
   from poke_jax.training import trainer  # pylint: disable=g-import-not-at-top
-  mesh = Mesh(np.asarray(jax.local_devices()), ('data',))
+  mesh = Mesh(np.asarray(trainer.training_devices(config)), ('data',))
   trainer.validate(config, mesh.size)
   b = config.train.batch_size
   h, w = config.render.height, config.render.width
@@ -216,7 +218,7 @@ def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float
   state = jax.device_put(trainer.create_train_state(config, jax.random.PRNGKey(0)),
                          NamedSharding(mesh, P()))
   step_fn = functools.partial(trainer.train_step, config)
-  step = jax.jit(step_fn, donate_argnums=0, compiler_options=trainer.step_options())
+  step = trainer.parallel_train_step(config, mesh)
   flops = matmul_flops(step_fn, state, batch)
   (state, _), t_compile = _timed(step, state, batch)
   steps = max(5, 20 * repeats)

@@ -21,7 +21,7 @@ def normalize_poke(poke: jax.Array, spec: poke_model.ModelSpec) -> jax.Array:
 
 
 def joint_loss(params, model: poke_model.PokeModel, batch: dict, fwd_weight: float,
-               rng: jax.Array | None = None):
+               rng: jax.Array | None = None, axis_name: str | None = None):
   """L = L_inv + fwd_weight * L_fwd, the paper's joint loss.
 
   L_inv is the sum of the three heads' cross-entropies, each a mean over the batch.
@@ -51,12 +51,22 @@ def joint_loss(params, model: poke_model.PokeModel, batch: dict, fwd_weight: flo
       `length_bin`, `poke`, `executed`), batched.
     fwd_weight: lambda (`model.fwd_weight`): 0.1 the joint model, 0 inverse-only.
     rng: the step's key, for dropout (`model.dropout`); None evaluates (no dropout).
+    axis_name: inside `shard_map`, the mesh axis that the batch is split over: every
+      mean then divides by the whole batch's count (summed over the axis), so that the
+      loss and the metrics are this device's share, and their sums over the axis (and the
+      gradients') are exactly those of the whole batch on one device. None: `batch` is
+      the whole batch.
 
   Returns:
     (loss, metrics) with L_inv (`inverse_loss`), L_fwd (`forward_loss`) and
     fwd_weight * L_fwd (`forward_term`) side by side, per-head cross-entropies and top-1
     accuracies.
   """
+  def total(x):
+    """The sum of `x` over the whole batch: a normalizer, never differentiated."""
+    s = jnp.sum(x)
+    return s if axis_name is None else jax.lax.psum(jax.lax.stop_gradient(s), axis_name)
+
   moved = batch['length_bin'] != model.spec.length_bins   # False for no-poke pairs.
   # The forward model sees the poke that ran, and u = 0 where none ran: a code no real
   # poke has (cos and sin of theta are never both 0).
@@ -69,31 +79,32 @@ def joint_loss(params, model: poke_model.PokeModel, batch: dict, fwd_weight: flo
   # A no-poke pair's location and angle belong to a poke that moved nothing or never ran:
   # they carry no signal, so those heads skip them.
   weight = moved.astype(jnp.float32)
-  count = jnp.maximum(weight.sum(), 1.0)
+  pairs = total(jnp.ones_like(weight))
+  count = jnp.maximum(total(weight), 1.0)
 
   def ce(logits, labels, w=None):
     per = optax.softmax_cross_entropy_with_integer_labels(logits.astype(jnp.float32), labels)
-    return per.mean() if w is None else jnp.sum(per * w) / count
+    return jnp.sum(per) / pairs if w is None else jnp.sum(per * w) / count
 
   def acc(logits, labels, w=None):
     hit = (jnp.argmax(logits, -1) == labels).astype(jnp.float32)
-    return hit.mean() if w is None else jnp.sum(hit * w) / count
+    return jnp.sum(hit) / pairs if w is None else jnp.sum(hit * w) / count
 
   l_loc = ce(loc, batch['location_bin'], weight)
   l_ang = ce(ang, batch['angle_bin'], weight)
   l_len = ce(length, batch['length_bin'])
   inverse = l_loc + l_ang + l_len
   target = jax.lax.stop_gradient(x_next.astype(jnp.float32))
-  unit = jnp.maximum(jnp.mean(jnp.linalg.norm(target, axis=-1)), 1e-6)
+  unit = jnp.maximum(total(jnp.linalg.norm(target, axis=-1)) / pairs, 1e-6)
   # Pairs whose after-image is a goal several pokes away (`train.goal_pokes`) are no
   # forward-model example of the poke: the forward term averages over the others.
   one_poke = batch.get('one_poke')
   per_pair = jnp.sum(jnp.abs(x_pred.astype(jnp.float32) - target), -1)
   if one_poke is None:
-    forward = jnp.mean(per_pair) / unit
+    forward = jnp.sum(per_pair) / pairs / unit
   else:
     w = one_poke.astype(jnp.float32)
-    forward = jnp.sum(per_pair * w) / jnp.maximum(w.sum(), 1.0) / unit
+    forward = jnp.sum(per_pair * w) / jnp.maximum(total(w), 1.0) / unit
   forward_term = fwd_weight * forward
   loss = inverse + forward_term
   # 'No poke' as the planners decode it (`most_likely_length`): probability at least 1/2.
@@ -103,7 +114,8 @@ def joint_loss(params, model: poke_model.PokeModel, batch: dict, fwd_weight: flo
                  location_acc=acc(loc, batch['location_bin'], weight),
                  angle_acc=acc(ang, batch['angle_bin'], weight),
                  length_acc=acc(length, batch['length_bin']),
-                 no_poke_recall=jnp.sum(no_poke * (1 - weight)) / jnp.maximum((1 - weight).sum(), 1.0),
+                 no_poke_recall=(jnp.sum(no_poke * (1 - weight))
+                                 / jnp.maximum(total(1 - weight), 1.0)),
                  no_poke_false=jnp.sum(no_poke * weight) / count,
-                 no_poke_share=1 - jnp.mean(weight))
+                 no_poke_share=jnp.sum(1 - weight) / pairs)
   return loss, metrics

@@ -3,8 +3,9 @@
 `train_and_evaluate(config, workdir)` is the whole job (the entry point, tests and
 notebooks call it): it makes sure the dataset exists (generating it if not), restores the
 latest checkpoint in `workdir/checkpoints` if there is one, trains with `train_step` under
-`jax.jit` (state donated) data-parallel over all devices (a 1-D `jax.sharding.Mesh`:
-batch sharded, parameters replicated), logs to `metrics.jsonl` and TensorBoard, evaluates
+`jax.shard_map` and `jax.jit` (state donated) data-parallel over all devices
+(`parallel_train_step`; a 1-D `jax.sharding.Mesh`: batch sharded, parameters replicated;
+on a CPU, over the host's cores), logs to `metrics.jsonl` and TensorBoard, evaluates
 on the validation split and returns a summary.
 
 Multi-process (multi-host) runs, started with `jax.distributed.initialize` (the train
@@ -90,15 +91,60 @@ def create_train_state(config, key: jax.Array) -> TrainState:
                            rng=jax.random.PRNGKey(config.seed + 1))
 
 
-def train_step(config, state: TrainState, batch: dict) -> tuple[TrainState, dict]:
-  """One Adam step on the joint loss; pure, jitted by the caller with `state` donated."""
+def train_step(config, state: TrainState, batch: dict,
+               axis_name: str | None = None) -> tuple[TrainState, dict]:
+  """One Adam step on the joint loss; pure, jitted by the caller with `state` donated.
+
+  With `axis_name` it is one device's part of a data-parallel step under `shard_map`
+  (`parallel_train_step`): `batch` is the device's share of the batch, the loss divides
+  by the whole batch's counts (`losses.joint_loss`), and the gradients and metrics are
+  summed over the axis, so that every device applies the very update one device computes
+  on the whole batch. Augmentation and dropout draw from the step's key folded with the
+  device's index: their draws depend on the number of devices.
+  """
   model = networks.make_model(config)
   rng = jax.random.fold_in(state.rng, state.step)
+  if axis_name is not None:
+    rng = jax.random.fold_in(rng, jax.lax.axis_index(axis_name))
   batch = augment.apply(batch, jax.random.fold_in(rng, 1), config)
   grad_fn = jax.value_and_grad(
-      lambda p: losses.joint_loss(p, model, batch, config.model.fwd_weight, rng), has_aux=True)
+      lambda p: losses.joint_loss(p, model, batch, config.model.fwd_weight, rng, axis_name),
+      has_aux=True)
   (_, metrics), grads = grad_fn(state.params)
+  if axis_name is not None:
+    grads, metrics = jax.lax.psum((grads, metrics), axis_name)
   return state.apply_gradients(grads=grads), metrics
+
+
+def parallel_train_step(config, mesh: Mesh, gather: bool = False):
+  """`train_step` data-parallel over `mesh`'s 'data' axis, jitted with the state donated.
+
+  Each device runs its share of the batch under `jax.shard_map` (parameters and optimizer
+  state replicated, one all-reduce of the gradients): unlike a jit that leaves the
+  partitioning to XLA, the encoder's batched call on both images of a pair stays on each
+  device's own pairs, so every device computes only its share. On a CPU the host's cores
+  are devices (`poke_jax/__init__.py`), and as XLA runs each convolution on one thread,
+  the default model's step runs 1.7x as fast on 2 cores (`benchmark --only train`).
+
+  The step takes (state, batch), the batch sharded over 'data'; with `gather`, (state,
+  data, indices[, after]): the whole split `data` replicated, and each device gathers its
+  share of the batch by the indices (`input_pipeline.gather`).
+  """
+  def device_step(state, *args):
+    if gather:
+      data, indices = args
+      return train_step(config, state, input_pipeline.gather(data, *indices), 'data')
+    return train_step(config, state, args[0], 'data')
+
+  batch_specs = (P(), P('data')) if gather else (P('data'),)
+  step = jax.shard_map(device_step, mesh=mesh, in_specs=(P(), *batch_specs),
+                       out_specs=(P(), P()), check_vma=False)
+  if gather:
+    jitted = jax.jit(lambda state, data, *indices: step(state, data, indices),
+                     donate_argnums=0, compiler_options=step_options())
+  else:
+    jitted = jax.jit(step, donate_argnums=0, compiler_options=step_options())
+  return jitted
 
 
 def eval_step(config, params, batch: dict) -> dict:
@@ -157,6 +203,20 @@ def _check_dataset(config, source) -> None:
     for name, theirs, ours in pairs:
       if theirs != ours:
         raise ValueError(f'dataset was built with {name}={theirs}, the model has {name}={ours}')
+
+
+def training_devices(config) -> list:
+  """The devices a run trains on: all of them, except on one process of a CPU host, where
+  they are the host's cores (`poke_jax/__init__.py`) and the run takes the most that
+  divide both `train.batch_size` and `train.eval_batch_size` (on 2 cores, 2 for an even
+  batch, 1 for an odd one)."""
+  devices = jax.devices()
+  if jax.process_count() > 1 or devices[0].platform != 'cpu':
+    return devices
+  t = config.train
+  n = next(k for k in range(len(devices), 0, -1)
+           if t.batch_size % k == 0 and t.eval_batch_size % k == 0)
+  return devices[:n]
 
 
 def validate(config, num_devices: int) -> None:
@@ -264,7 +324,7 @@ def train_and_evaluate(config: ml_collections.ConfigDict, workdir: str | pathlib
 
 def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   t = config.train
-  devices = jax.devices()
+  devices = training_devices(config)
   primary = jax.process_index() == 0
   validate(config, len(devices))
   workdir.mkdir(parents=True, exist_ok=True)
@@ -305,7 +365,6 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
 
   on_device = t.data_on_device == 'device' or (
       t.data_on_device == 'auto' and input_pipeline.nbytes(train_source) <= t.max_device_bytes)
-  step_fn = functools.partial(train_step, config)
   far_goals = t.get('goal_pokes', 1) > 1
   make_goals = lambda fields=None: input_pipeline.Goals(
       train_source, t.goal_pokes, t.goal_fraction, config.data.length_bins, config.seed,
@@ -319,24 +378,19 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
     data = global_array({k: host[k] for k in input_pipeline.TRAIN_FEATURES}, replicated)
     del host
 
-    def device_step(state, data, indices, after=None):
-      batch = jax.lax.with_sharding_constraint(input_pipeline.gather(data, indices, after),
-                                               batch_sharding)
-      return step_fn(state, batch)
-
-    jitted = jax.jit(device_step, donate_argnums=0, compiler_options=step_options())
+    jitted = parallel_train_step(config, mesh, gather=True)
 
     def next_batch(step):
       indices = input_pipeline.batch_indices(config.seed, step, t.batch_size,
                                              len(train_source))
       if goals is None:
-        return data, global_array(indices, replicated)
-      return data, *global_array((indices, goals.after(step, indices)), replicated)
+        return data, global_array(indices, batch_sharding)
+      return data, *global_array((indices, goals.after(step, indices)), batch_sharding)
 
     batches = None
   else:
     goals = make_goals()
-    jitted = jax.jit(step_fn, donate_argnums=0, compiler_options=step_options())
+    jitted = parallel_train_step(config, mesh)
     batches = input_pipeline.HostBatches(train_source, config.seed, t.batch_size, start,
                                          lambda b: global_array(b, batch_sharding),
                                          goals=goals)
