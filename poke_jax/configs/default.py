@@ -166,7 +166,7 @@ def train_config() -> ml_collections.ConfigDict:
       # is an error unless this is set; then the change goes to config_changes.jsonl.
       resume_with_changes=False,
       data_on_device='auto',        # 'device', 'host' or 'auto' (device if it fits max_device_bytes).
-      max_device_bytes=4 * 2**30,
+      max_device_bytes=4 * 2**30,   # Per device; on a CPU, for all its devices' copies.
   ))
 
 

@@ -363,8 +363,11 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
       print(f'resuming with a changed config, recorded in {workdir / CHANGES_FILE}')
     (workdir / 'config.json').write_text(config.to_json_best_effort(indent=2, sort_keys=True))
 
+  # Every device holds the split; a CPU's devices (its cores) share the host's memory.
+  copies = len(devices) if devices[0].platform == 'cpu' else 1
   on_device = t.data_on_device == 'device' or (
-      t.data_on_device == 'auto' and input_pipeline.nbytes(train_source) <= t.max_device_bytes)
+      t.data_on_device == 'auto'
+      and input_pipeline.nbytes(train_source) * copies <= t.max_device_bytes)
   far_goals = t.get('goal_pokes', 1) > 1
   make_goals = lambda fields=None: input_pipeline.Goals(
       train_source, t.goal_pokes, t.goal_fraction, config.data.length_bins, config.seed,
