@@ -260,3 +260,18 @@ def test_one_device_and_two_processes_give_the_same_loss_as_this_host(tiny_datas
     assert (work / 'checkpoints').is_dir()
   np.testing.assert_allclose(losses['here'], losses[1, 1], rtol=1e-4)
   np.testing.assert_allclose(losses['here'], losses[2, 2], rtol=1e-4)
+
+
+def test_training_devices_are_the_most_that_divide_both_batch_sizes():
+  """On one CPU process the trainer takes the most core devices that split both batches."""
+  config = default.get_config('tiny')
+  devices = jax.devices()
+  assert devices[0].platform == 'cpu' and jax.process_count() == 1
+  for batch, eval_batch in ((8, 4), (7, 4), (6, 3), (6, 4)):
+    with config.unlocked():
+      config.train.batch_size, config.train.eval_batch_size = batch, eval_batch
+    n = len(trainer.training_devices(config))
+    assert 1 <= n <= len(devices) and batch % n == 0 and eval_batch % n == 0
+    assert all(batch % k or eval_batch % k for k in range(n + 1, len(devices) + 1))
+    if len(devices) >= 2:
+      assert (n >= 2) == (batch % 2 == 0 and eval_batch % 2 == 0)
