@@ -124,27 +124,21 @@ def parallel_train_step(config, mesh: Mesh, gather: bool = False):
   partitioning to XLA, the encoder's batched call on both images of a pair stays on each
   device's own pairs, so every device computes only its share. On a CPU the host's cores
   are devices (`poke_jax/__init__.py`), and as XLA runs each convolution on one thread,
-  the default model's step runs 1.7x as fast on 2 cores (`benchmark --only train`).
+  the default model's step runs 1.3 to 1.4x as fast on 2 cores (`benchmark --only train`).
 
   The step takes (state, batch), the batch sharded over 'data'; with `gather`, (state,
   data, indices[, after]): the whole split `data` replicated, and each device gathers its
   share of the batch by the indices (`input_pipeline.gather`).
   """
-  def device_step(state, *args):
-    if gather:
-      data, indices = args
-      return train_step(config, state, input_pipeline.gather(data, *indices), 'data')
-    return train_step(config, state, args[0], 'data')
+  def device_step(state, batch_or_data, indices=()):
+    batch = input_pipeline.gather(batch_or_data, *indices) if gather else batch_or_data
+    return train_step(config, state, batch, 'data')
 
-  batch_specs = (P(), P('data')) if gather else (P('data'),)
-  step = jax.shard_map(device_step, mesh=mesh, in_specs=(P(), *batch_specs),
-                       out_specs=(P(), P()), check_vma=False)
-  if gather:
-    jitted = jax.jit(lambda state, data, *indices: step(state, data, indices),
-                     donate_argnums=0, compiler_options=step_options())
-  else:
-    jitted = jax.jit(step, donate_argnums=0, compiler_options=step_options())
-  return jitted
+  in_specs = (P(), P(), P('data')) if gather else (P(), P('data'))
+  step = jax.shard_map(device_step, mesh=mesh, in_specs=in_specs, out_specs=(P(), P()),
+                       check_vma=False)
+  fn = (lambda state, data, *indices: step(state, data, indices)) if gather else step
+  return jax.jit(fn, donate_argnums=0, compiler_options=step_options())
 
 
 def eval_step(config, params, batch: dict) -> dict:
