@@ -175,6 +175,17 @@ def test_model_options_train_and_decode():
                                           method=poke_model.PokeModel.decode)
   assert loc.shape == ang.shape == length.shape == (4,)
   np.testing.assert_allclose(np.asarray(probs[1]).sum(-1), 1.0, rtol=1e-5)
+  # `allowed` leaves out the bins it excludes; none allowed means all are.
+  allowed = np.ones(probs[0].shape, bool)
+  allowed[np.arange(4), np.asarray(loc)] = False
+  allowed[3] = False
+  (loc2, _, _), probs2 = model.apply({'params': state.params}, batch['image_before'],
+                                     batch['image_after'], allowed=allowed,
+                                     method=poke_model.PokeModel.decode)
+  masked = np.where(allowed[:3], np.asarray(probs[0][:3]), -1)
+  np.testing.assert_array_equal(np.asarray(loc2[:3]), masked.argmax(-1))
+  assert int(loc2[3]) == int(loc[3])
+  np.testing.assert_array_equal(probs2[0], probs[0])
 
 
 def test_slices_pool_matches_reduce_window():

@@ -215,6 +215,38 @@ def test_single_poke_suite_allows_one_poke(eval_config):
   assert np.all(traj['num_pokes'] == 1)     # blob pokes near goals: they are over 1 cm off.
 
 
+def test_missed_locations_are_kept_until_the_image_changes():
+  before = np.zeros((3, 4, 4, 3), np.uint8)
+  after = before.copy()
+  after[1, 0, 0, 0] = 2        # Within the renderer's noise: unchanged.
+  after[2, 1, 1, 1] = 40       # Changed: everything missed so far is forgotten.
+  missed = np.zeros((3, 5), bool)
+  missed[:, 4] = True
+  out = np.asarray(planners.missed_after(missed, np.array([1, 2, 3]), before, after,
+                                         np.array([True, True, True])))
+  np.testing.assert_array_equal(out, [[0, 1, 0, 0, 1], [0, 0, 1, 0, 1], [0, 0, 0, 0, 0]])
+  out = np.asarray(planners.missed_after(missed, np.array([-1, 2, 3]), before, before,
+                                         np.array([True, False, True])))
+  np.testing.assert_array_equal(out, [[0, 0, 0, 0, 1], [0, 0, 0, 0, 1], [0, 0, 0, 1, 1]])
+
+
+def test_greedy_does_not_repeat_a_poke_that_changed_nothing(eval_config):
+  """In a deterministic world the same pair decodes the same poke: greedy with
+  `eval.retry_missed` pokes elsewhere after one that moved nothing."""
+  config = eval_config.copy_and_resolve_references()
+  config.eval.retry_missed = True
+  world = runner.suite_world(config, 'near')
+  tasks = runner.suite_tasks(config, 'near', 2)[1]
+  params = planners.dummy_params(config)
+  traj = episodes.run(world, 'greedy', config, params, tasks)
+  images, actions, executed = traj['images'], traj['actions'], traj['executed']
+  same = np.all(images[:, 1:-1] == images[:, :-2], (2, 3, 4))    # [B, max_pokes - 1]
+  repeated = executed[:, 1:] & executed[:, :-1] & same
+  assert repeated.any()       # The untrained model's pokes mostly meet nothing.
+  moved = np.abs(actions[:, 1:, :2] - actions[:, :-1, :2]).max(-1)
+  assert np.all(moved[repeated] > 1e-4)
+
+
 def test_missing_or_incompatible_checkpoints_name_the_workdir(tmp_path, eval_config):
   with pytest.raises(FileNotFoundError, match='no config.json'):
     checkpoints.load_config(tmp_path)

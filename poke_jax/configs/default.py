@@ -191,6 +191,11 @@ def eval_config() -> ml_collections.ConfigDict:
       # ('none', 'mirror', 'flips' or 'dihedral'; poke_jax/data/symmetry.py), each head's
       # distribution the mean of the views'.
       symmetry='none',
+      # Whether greedy and forward_search skip the location bins whose pokes left the
+      # image unchanged since it last changed. The simulator is deterministic, so a poke
+      # that meets nothing is otherwise decoded again and repeated to the budget's end;
+      # off, the paper's planner (and blob, which has no such retry, is compared with it).
+      retry_missed=False,
       filmstrips=2,                 # Episodes drawn per suite and planner.
       # An optional short evaluation ending `python -m poke_jax.experiments.train` (0
       # episodes: none, the default: its XLA compiles alone take about 2 minutes on 2 CPU

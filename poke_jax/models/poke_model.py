@@ -475,7 +475,8 @@ class PokeModel(nn.Module):
     logits = self.inverse(x_t, x_next, location, angle, train, before, after)
     return x_t, x_next, self.forward_model(x_t, u), logits
 
-  def decode(self, before, goal, key=None, temperature: float = 1.0, views: str = 'none'):
+  def decode(self, before, goal, key=None, temperature: float = 1.0, views: str = 'none',
+             allowed=None):
     """Inverse-model inference: bins decoded in order, and their distributions.
 
     Most likely bins where `key` is None, else sampled at `temperature`. The most likely
@@ -488,7 +489,9 @@ class PokeModel(nn.Module):
     the images as they are): the pair is also seen moved by each of the group's elements,
     all views in one batch, and each head's distribution is the mean over the views of
     theirs, mapped back onto the unmoved bins; a head is conditioned in every view on
-    the bins decoded before it, moved into that view. Returns ((location, angle, length)
+    the bins decoded before it, moved into that view. `allowed` [B, L] bool (None: all)
+    restricts the location to those bins (all of them where none is allowed); the
+    returned probabilities are the model's, unrestricted. Returns ((location, angle, length)
     bins [B], (location, angle, length) probabilities).
     """
     elements = symmetry.elements(views)
@@ -518,7 +521,11 @@ class PokeModel(nn.Module):
 
     in_views = lambda bins, perm: bins if n == 1 else perm[:, bins].reshape(-1)  # [n B]
     loc_probs = mean_probs(self.inverse.location_logits(h), loc_perm)
-    loc = pick(loc_probs, keys[0])
+    if allowed is None:
+      loc = pick(loc_probs, keys[0])
+    else:
+      allowed = allowed | ~jnp.any(allowed, -1, keepdims=True)
+      loc = pick(jnp.where(allowed, loc_probs, 0.0), keys[0])
     loc_views = in_views(loc, loc_perm)
     features = self.inverse.location_features(h, loc_views)
     ang_probs = mean_probs(self.inverse.angle_logits(h, loc_views, features), ang_perm)

@@ -5,7 +5,9 @@ over the batch's episodes and compiled once per world and batch size:
   begin:   the initial and goal scenes simulated (`tasks.start_and_goal`), the first
            image and the target's pose;
   act:     the jittable planners (`planners.JITTED`) on the current images, `which`
-           picking one with `lax.switch` (not batched, so only that planner runs);
+           picking one with `lax.switch` (not batched, so only that planner runs),
+           given the location bins whose pokes left the image unchanged
+           (`planners.missed_after`);
   advance: the poke of every episode that goes on (a stopped episode keeps its state,
            `world.select`), the next image and the target's pose.
 The blob baseline plans on the host (OpenCV) between the same begin and advance, so the
@@ -22,6 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from poke_jax.data import labels
 from poke_jax.planning import blob
 from poke_jax.planning import planners as planners_lib
 from poke_jax.planning import tasks as tasks_lib
@@ -29,6 +32,7 @@ from poke_jax.sim import world as world_lib
 
 _PHYSICS: dict = {}
 _ACT: dict = {}
+_missed_after = jax.jit(planners_lib.missed_after)
 
 
 def physics(world: world_lib.PokeWorld) -> dict:
@@ -57,20 +61,21 @@ def physics(world: world_lib.PokeWorld) -> dict:
 
 
 def act_fn(world: world_lib.PokeWorld, config):
-  """The jitted `act(params, states, frames, goal_rgb, targets, goal_pos, keys, which)` ->
-  (pokes [B, 4], stop [B]) of every jittable planner (`which`: `planner_index(name)`),
+  """The jitted `act(params, states, frames, goal_rgb, targets, goal_pos, missed, keys,
+  which)` -> (pokes [B, 4], stop [B], location bins [B]) of every jittable planner
+  (`which`: `planner_index(name)`),
   cached per world and the config's planning fields (`planners.planning_key`), so that
   it compiles once per (world, batch size) whatever the weights were trained with."""
   key = (id(world), planners_lib.planning_key(config))
   if key not in _ACT:
     fns = tuple(planners_lib.make_planner(n, world, config) for n in planners_lib.JITTED)
 
-    def plan(params, state, frame, goal_rgb, target, goal_pos, key, which):
+    def plan(params, state, frame, goal_rgb, target, goal_pos, missed, key, which):
       obs = planners_lib.Observation(frame=frame, goal_rgb=goal_rgb, state=state,
-                                     target=target, goal_pos=goal_pos)
+                                     target=target, goal_pos=goal_pos, missed=missed)
       return jax.lax.switch(which, fns, params, obs, key)
 
-    _ACT[key] = (world, jax.jit(jax.vmap(plan, (None, 0, 0, 0, 0, 0, 0, None))))
+    _ACT[key] = (world, jax.jit(jax.vmap(plan, (None, 0, 0, 0, 0, 0, 0, 0, None))))
   return _ACT[key][1]
 
 
@@ -111,27 +116,32 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   if name == 'blob':
     blob_act = blob.planner(world, config, host, np.asarray(target))
     # Its pokes go to the device as the jitted planners' do (one `advance` program).
-    act = lambda t, states, frame: jax.tree_util.tree_map(jnp.asarray,
-                                                          blob_act(np.asarray(frame.rgb)))
+    act = lambda t, states, frame, missed: jax.tree_util.tree_map(
+        jnp.asarray, blob_act(np.asarray(frame.rgb)) + (np.full(b, -1, np.int32),))
   else:
     fn, which = act_fn(world, config), planner_index(name)
     keys = jax.vmap(lambda k: jax.random.split(k, max_pokes))(
         jax.random.split(jax.random.key(seed), b))
-    act = lambda t, states, frame: fn(params, states, frame, first['goal_rgb'], target,
-                                      first['goal_pos'], keys[:, t], which)
+    act = lambda t, states, frame, missed: fn(params, states, frame, first['goal_rgb'],
+                                              target, first['goal_pos'], missed, keys[:, t],
+                                              which)
   frame, pos, quat = first['frame'], first['pos'], first['quat']
+  bins = labels.Bins.from_config(config)
+  missed = jnp.zeros((b, bins.location_grid ** 2), bool)
   images, actions, executed, positions = [], [], [], []
   done = np.zeros(b, bool)
   for t in range(max_pokes):
     images.append(frame.rgb)
     positions.append(pos)
-    action, stop = act(t, states, frame)
+    action, stop, location = act(t, states, frame, missed)
     done = done | np.asarray(stop) | (t >= budget)
     actions.append(action)
     executed.append(~done)
     if done.all():   # Nothing moves any more.
       break
     states, step = fns['advance'](states, action, jnp.asarray(done), target)
+    missed = _missed_after(missed, location, frame.rgb, step['frame'].rgb,
+                           jnp.asarray(~done))
     frame, pos, quat = step['frame'], step['pos'], step['quat']
   images, actions, pos, quat, positions = jax.device_get((images, actions, pos, quat,
                                                           positions))

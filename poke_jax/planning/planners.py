@@ -1,16 +1,23 @@
 """Planners: from the current observation and the goal, the next poke (and whether to stop).
 
-Every jittable planner is a pure function `planner(params, obs, key) -> (action, stop)`,
-with `action` a poke [x, y, theta, length] and `params` the model's parameters (unused by
-`random` and `oracle`), so that one compiled episode serves any checkpoint:
+Every jittable planner is a pure function
+`planner(params, obs, key) -> (action, stop, location)`, with `action` a poke
+[x, y, theta, length], `location` the location bin it was decoded from (-1 for planners
+that pick no bin) and `params` the model's parameters (unused by `random` and `oracle`),
+so that one compiled episode serves any checkpoint:
   greedy:         the paper's: the inverse model's decoded poke; stops on 'no poke'.
                   With `eval.symmetry` (a group of the arena's symmetries, default
                   'none') it decodes the mean of the inverse model's distributions over
-                  the pair's moved views (`PokeModel.decode`'s `views`).
+                  the pair's moved views (`PokeModel.decode`'s `views`). With
+                  `eval.retry_missed` (off by default) it decodes the most likely location
+                  among those not in `obs.missed`: in a deterministic simulator a poke
+                  that leaves the image unchanged would otherwise be decoded again from
+                  the same pair, and repeated until the budget ends.
   forward_search: candidate pokes sampled from the inverse model's distributions plus
                   uniform ones, scored by the forward model (L1 between predicted features
                   and the goal image's); stops when the inverse model, decoded
-                  greedily, says 'no poke'. (Stopping when no candidate is predicted
+                  greedily, says 'no poke'. Its sampled locations skip `obs.missed`
+                  under `eval.retry_missed`. (Stopping when no candidate is predicted
                   closer than standing still stopped after 0.4 pokes on `near`: the
                   forward model's error exceeds a near goal's feature distance.)
   random:         a random poke on the object (a floor); never stops.
@@ -56,6 +63,20 @@ class Observation:
   state: world_lib.State
   target: jax.Array         # [] slot of the object to move.
   goal_pos: jax.Array       # [3] settled goal position of the target.
+  # [L] bool: location bins poked since the image last changed, by pokes that left it
+  # unchanged (`missed_after`); all False where `eval.retry_missed` is off.
+  missed: jax.Array
+
+
+def missed_after(missed: jax.Array, location: jax.Array, before: jax.Array,
+                 after: jax.Array, executed: jax.Array) -> jax.Array:
+  """`Observation.missed` [B, L] after a step: the executed poke's location bin [B]
+  (-1: none) added where the image [B, H, W, 3] stayed the same (no pixel moved by more
+  than 2 of 255, the renderer's own noise), all cleared where it changed."""
+  diff = jnp.abs(before.astype(jnp.int16) - after.astype(jnp.int16))
+  changed = jnp.max(diff.reshape(diff.shape[0], -1), -1) > 2
+  hit = (jnp.arange(missed.shape[-1]) == location[:, None]) & executed[:, None]
+  return jnp.where(changed[:, None], False, missed | hit)
 
 
 def bins_to_action(world: world_lib.PokeWorld, bins: labels.Bins, frame: render_lib.Frame,
@@ -144,14 +165,18 @@ def make_planner(name: str, world: world_lib.PokeWorld,
   apply = lambda params, method, *args: model.apply({'params': params}, *args, method=method)
 
   views = symmetry.check(config.eval.get('symmetry', 'none'), config, 'eval.symmetry')
+  retry = bool(config.eval.get('retry_missed', False))
+  allowed = lambda obs: ~obs.missed[None] if retry else None
+  none = jnp.int32(-1)
 
   def greedy(params, obs, key):
     del key
     (loc, ang, length), _ = model.apply({'params': params}, obs.frame.rgb[None],
                                         obs.goal_rgb[None], views=views,
+                                        allowed=allowed(obs),
                                         method=poke_model.PokeModel.decode)
     action = bins_to_action(world, bins, obs.frame, loc[0], ang[0], length[0])
-    return action, length[0] == bins.no_poke
+    return action, length[0] == bins.no_poke, loc[0].astype(jnp.int32)
 
   def forward_search(params, obs, key):
     fs = config.eval.forward_search
@@ -164,7 +189,10 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     n, temp = fs.num_samples, fs.temperature
     k1, k2, k3 = jax.random.split(k_model, 3)
     loc_logits = apply(params, poke_model.PokeModel.location_logits, h)
-    loc = jax.random.categorical(k1, loc_logits[0] / temp, shape=(n,))
+    sample_logits = loc_logits[0] / temp
+    if retry:
+      sample_logits = jnp.where(obs.missed & ~jnp.all(obs.missed), -jnp.inf, sample_logits)
+    loc = jax.random.categorical(k1, sample_logits, shape=(n,))
     # One h (one row) for the n candidate locations: the heads read it without repeating it.
     features = apply(params, poke_model.PokeModel.location_features, h, loc)
     ang = jax.random.categorical(k2, apply(params, poke_model.PokeModel.angle_logits,
@@ -190,11 +218,12 @@ def make_planner(name: str, world: world_lib.PokeWorld,
                                top_features), -1)
     top_len = poke_model.most_likely_length(apply(
         params, poke_model.PokeModel.length_logits, h, top_loc, top_ang, top_features))
-    return candidates[best], top_len[0] == bins.no_poke
+    return candidates[best], top_len[0] == bins.no_poke, loc[best].astype(jnp.int32)
 
   def random(params, obs, key):
     del params
-    return actions.random_object_poke(world, obs.state, key, obs.target), jnp.bool_(False)
+    return (actions.random_object_poke(world, obs.state, key, obs.target), jnp.bool_(False),
+            none)
 
   def oracle(params, obs, key):
     del params, key
@@ -202,7 +231,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     xy, goal = pos[obs.target, :2], obs.goal_pos[:2]
     if world.POKE == 'force':
       action, overshoots = push_at_centre(xy, goal, (lo, hi), config.eval.oracle_gain)
-      return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots
+      return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots, none
     # Where the finger, pushing along u through the centre of mass, first touches it.
     u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
     yaw = rotations.yaw_from_quat(quat[obs.target])
@@ -212,7 +241,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     action, overshoots = push_toward(xy, goal, contact + finger, contact, (lo, hi),
                                      config.eval.oracle_gain, decel=decel[obs.target],
                                      push_time=push_time, finger_radius=finger)
-    return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots
+    return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots, none
 
   return dict(greedy=greedy, forward_search=forward_search, random=random,
               oracle=oracle)[name]
