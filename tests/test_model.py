@@ -186,6 +186,13 @@ def test_model_options_train_and_decode():
   np.testing.assert_array_equal(np.asarray(loc2[:3]), masked.argmax(-1))
   assert int(loc2[3]) == int(loc[3])
   np.testing.assert_array_equal(probs2[0], probs[0])
+  # 'No poke' wherever its probability reaches `stop_probability`.
+  p_stop = np.asarray(probs[2])[:, -1]
+  for t in (np.sort(p_stop)[1:3].mean(), 1.0):   # Between two of them: no rounding ties.
+    (_, _, length3), _ = model.apply({'params': state.params}, batch['image_before'],
+                                     batch['image_after'], stop_probability=float(t),
+                                     method=poke_model.PokeModel.decode)
+    np.testing.assert_array_equal(np.asarray(length3) == config.data.length_bins, p_stop >= t)
 
 
 def test_slices_pool_matches_reduce_window():

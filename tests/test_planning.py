@@ -215,6 +215,14 @@ def test_single_poke_suite_allows_one_poke(eval_config):
   assert np.all(traj['num_pokes'] == 1)     # blob pokes near goals: they are over 1 cm off.
 
 
+def test_stop_probability_outside_the_unit_interval_is_refused(eval_config):
+  config = eval_config.copy_and_resolve_references()
+  for bad in (0.0, 1.5):
+    config.eval.stop_probability = bad
+    with pytest.raises(ValueError, match='eval.stop_probability'):
+      runner.validate(config, ('near',), ('greedy',))
+
+
 def test_missed_locations_are_kept_until_the_image_changes():
   before = np.zeros((3, 4, 4, 3), np.uint8)
   after = before.copy()

@@ -196,6 +196,9 @@ def eval_config() -> ml_collections.ConfigDict:
       # that meets nothing is otherwise decoded again and repeated to the budget's end;
       # off, the paper's planner (and blob, which has no such retry, is compared with it).
       retry_missed=False,
+      # Greedy (and forward_search) stop when the decoded poke's 'no poke' probability
+      # is at least this: 1/2, the more likely of poking and not (`most_likely_length`).
+      stop_probability=0.5,
       filmstrips=2,                 # Episodes drawn per suite and planner.
       # An optional short evaluation ending `python -m poke_jax.experiments.train` (0
       # episodes: none, the default: its XLA compiles alone take about 2 minutes on 2 CPU

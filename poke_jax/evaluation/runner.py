@@ -95,6 +95,9 @@ def names(values) -> tuple[str, ...]:
 
 
 def validate(config, suites: Sequence[str], planners: Sequence[str]) -> None:
+  stop = config.eval.get('stop_probability', 0.5)
+  if not 0.0 < stop <= 1.0:
+    raise ValueError(f'eval.stop_probability={stop} must be in (0, 1]')
   for s in suites:
     tasks_lib.suite_sim_config(config.sim, s)   # Raises on unknown suites.
     suite_pools(config, s)

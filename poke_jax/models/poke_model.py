@@ -440,10 +440,11 @@ def check_config(config: ml_collections.ConfigDict) -> None:
   ModelSpec.from_config(config)
 
 
-def most_likely_length(logits: jax.Array) -> jax.Array:
+def most_likely_length(logits: jax.Array, stop_probability: float = 0.5) -> jax.Array:
   """Length bins [B] of length logits [B, L + 1] (the last 'no poke'): 'no poke' where its
-  probability is at least 1/2, else the most likely of the L executable lengths."""
-  stop = jax.nn.softmax(logits.astype(jnp.float32), -1)[:, -1] >= 0.5
+  probability is at least `stop_probability` (1/2: the more likely of poke and no poke),
+  else the most likely of the L executable lengths."""
+  stop = jax.nn.softmax(logits.astype(jnp.float32), -1)[:, -1] >= stop_probability
   return jnp.where(stop, logits.shape[-1] - 1, jnp.argmax(logits[:, :-1], -1))
 
 
@@ -476,14 +477,14 @@ class PokeModel(nn.Module):
     return x_t, x_next, self.forward_model(x_t, u), logits
 
   def decode(self, before, goal, key=None, temperature: float = 1.0, views: str = 'none',
-             allowed=None):
+             allowed=None, stop_probability: float = 0.5):
     """Inverse-model inference: bins decoded in order, and their distributions.
 
     Most likely bins where `key` is None, else sampled at `temperature`. The most likely
-    length is 'no poke' when its probability is at least 1/2, else the most likely of
-    the executable lengths: whether to poke is a yes-or-no question, which an argmax
-    over all 11 classes would answer 'no' whenever the poke's length is uncertain (ten
-    lengths of 8% each lose to a no-poke of 20%).
+    length is 'no poke' when its probability is at least `stop_probability` (default
+    1/2), else the most likely of the executable lengths: whether to poke is a yes-or-no
+    question, which an argmax over all 11 classes would answer 'no' whenever the poke's
+    length is uncertain (ten lengths of 8% each lose to a no-poke of 20%).
 
     `views` names a group of the arena's symmetries (`poke_jax.data.symmetry`; 'none':
     the images as they are): the pair is also seen moved by each of the group's elements,
@@ -532,7 +533,7 @@ class PokeModel(nn.Module):
     ang = pick(ang_probs, keys[1])
     len_probs = mean_probs(self.inverse.length_logits(
         h, loc_views, in_views(ang, ang_perm), features))
-    length = (most_likely_length(jnp.log(len_probs)) if keys[2] is None
+    length = (most_likely_length(jnp.log(len_probs), stop_probability) if keys[2] is None
               else pick(len_probs, keys[2]))
     return (loc, ang, length), (loc_probs, ang_probs, len_probs)
 

@@ -5,7 +5,8 @@ Every jittable planner is a pure function
 [x, y, theta, length], `location` the location bin it was decoded from (-1 for planners
 that pick no bin) and `params` the model's parameters (unused by `random` and `oracle`),
 so that one compiled episode serves any checkpoint:
-  greedy:         the paper's: the inverse model's decoded poke; stops on 'no poke'.
+  greedy:         the paper's: the inverse model's decoded poke; stops on 'no poke' (its
+                  probability at least `eval.stop_probability`, default 1/2).
                   With `eval.symmetry` (a group of the arena's symmetries, default
                   'none') it decodes the mean of the inverse model's distributions over
                   the pair's moved views (`PokeModel.decode`'s `views`). With
@@ -168,12 +169,13 @@ def make_planner(name: str, world: world_lib.PokeWorld,
   retry = bool(config.eval.get('retry_missed', False))
   allowed = lambda obs: ~obs.missed[None] if retry else None
   none = jnp.int32(-1)
+  stop_at = float(config.eval.get('stop_probability', 0.5))
 
   def greedy(params, obs, key):
     del key
     (loc, ang, length), _ = model.apply({'params': params}, obs.frame.rgb[None],
                                         obs.goal_rgb[None], views=views,
-                                        allowed=allowed(obs),
+                                        allowed=allowed(obs), stop_probability=stop_at,
                                         method=poke_model.PokeModel.decode)
     action = bins_to_action(world, bins, obs.frame, loc[0], ang[0], length[0])
     return action, length[0] == bins.no_poke, loc[0].astype(jnp.int32)
@@ -217,7 +219,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     top_ang = jnp.argmax(apply(params, poke_model.PokeModel.angle_logits, h, top_loc,
                                top_features), -1)
     top_len = poke_model.most_likely_length(apply(
-        params, poke_model.PokeModel.length_logits, h, top_loc, top_ang, top_features))
+        params, poke_model.PokeModel.length_logits, h, top_loc, top_ang, top_features), stop_at)
     return candidates[best], top_len[0] == bins.no_poke, loc[best].astype(jnp.int32)
 
   def random(params, obs, key):
