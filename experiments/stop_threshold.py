@@ -32,13 +32,17 @@ from poke_jax.models import poke_model
 from poke_jax.planning import episodes
 
 
-def stop_probabilities(config, params, traj: dict) -> np.ndarray:
-  """The 'no poke' probability [B, max_pokes] greedy's decoding gives at each step of
-  `traj` (its current image against the goal)."""
+def length_probabilities(config):
+  """Jitted (params, images, goals) -> greedy's decoded length distribution [B, L + 1]
+  (which does not depend on the stop threshold)."""
   model = networks.make_model(config)
-  decode = jax.jit(lambda p, a, g: model.apply({'params': p}, a, g,
-                                               method=poke_model.PokeModel.decode)[1][2])
-  # Probabilities do not depend on the threshold: [1][2] is the length distribution.
+  return jax.jit(lambda p, a, g: model.apply({'params': p}, a, g,
+                                             method=poke_model.PokeModel.decode)[1][2])
+
+
+def stop_probabilities(decode, params, traj: dict) -> np.ndarray:
+  """The 'no poke' probability [B, max_pokes] greedy's decoding (`length_probabilities`)
+  gives at each step of `traj` (its current image against the goal)."""
   images, goal = traj['images'][:, :-1], traj['goal_rgb']
   b, t = images.shape[:2]
   flat = images.reshape((b * t,) + images.shape[2:])
@@ -51,13 +55,14 @@ def stop_probabilities(config, params, traj: dict) -> np.ndarray:
 def sweep(config, params, suite: str, num: int, thresholds) -> list[dict]:
   """Per threshold, the suite's summary had greedy stopped at that 'no poke' probability."""
   parts = runner.pool_tasks(config, suite, num)
-  curves, initial, budgets, p_stop, executed = [], [], [], [], []
+  decode = length_probabilities(config)
+  curves, budgets, p_stop, executed = [], [], [], []
   for world, tasks in parts:
     traj = episodes.run(world, 'greedy', config, params, tasks, seed=config.eval.seed)
     goal = traj['goal_pos'][:, None, :2]
     curves.append(np.linalg.norm(traj['positions'][..., :2] - goal, axis=-1))
     budgets.append(np.asarray(traj['budget']))
-    p_stop.append(stop_probabilities(config, params, traj))
+    p_stop.append(stop_probabilities(decode, params, traj))
     executed.append(traj['executed'])
     episodes.release(world)
   curves, budgets = np.concatenate(curves), np.concatenate(budgets)

@@ -24,7 +24,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from poke_jax.data import labels
 from poke_jax.planning import blob
 from poke_jax.planning import planners as planners_lib
 from poke_jax.planning import tasks as tasks_lib
@@ -126,8 +125,10 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
                                               target, first['goal_pos'], missed, keys[:, t],
                                               which)
   frame, pos, quat = first['frame'], first['pos'], first['quat']
-  bins = labels.Bins.from_config(config)
-  missed = jnp.zeros((b, bins.location_grid ** 2), bool)
+  # Only a model planner under `eval.retry_missed` reads the missed bins: others skip
+  # comparing the images at every step.
+  retry = planners_lib.uses_model(name) and bool(config.eval.get('retry_missed', False))
+  missed = jnp.zeros((b, config.data.location_grid ** 2), bool)
   images, actions, executed, positions = [], [], [], []
   done = np.zeros(b, bool)
   for t in range(max_pokes):
@@ -140,8 +141,9 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
     if done.all():   # Nothing moves any more.
       break
     states, step = fns['advance'](states, action, jnp.asarray(done), target)
-    missed = _missed_after(missed, location, frame.rgb, step['frame'].rgb,
-                           jnp.asarray(~done))
+    if retry:
+      missed = _missed_after(missed, location, frame.rgb, step['frame'].rgb,
+                             jnp.asarray(~done))
     frame, pos, quat = step['frame'], step['pos'], step['quat']
   images, actions, pos, quat, positions = jax.device_get((images, actions, pos, quat,
                                                           positions))
