@@ -275,3 +275,37 @@ def test_training_devices_are_the_most_that_divide_both_batch_sizes():
     assert all(batch % k or eval_batch % k for k in range(n + 1, len(devices) + 1))
     if len(devices) >= 2:
       assert (n >= 2) == (batch % 2 == 0 and eval_batch % 2 == 0)
+
+
+_COLLECTIVE_LOOP = '''
+import sys
+import jax, jax.numpy as jnp, numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+from poke_jax.training import trainer
+mesh = Mesh(np.array(jax.devices()), ('d',))
+def body(x, w):
+  for _ in range(20):
+    x = jnp.tanh(x @ w)
+  return jax.lax.psum(x.sum(), 'd'), x
+step = jax.jit(jax.shard_map(body, mesh=mesh, in_specs=(P('d'), P()), out_specs=(P(), P('d'))))
+x = jax.device_put(jnp.ones((512, 512)), NamedSharding(mesh, P('d')))
+w = jax.device_put(jnp.eye(512) * 0.5, NamedSharding(mesh, P()))
+pace = trainer.Pacer()
+for _ in range(600):
+  s, x = step(x, w)
+  pace(s)
+print(len(jax.devices()), float(s))
+'''
+
+
+def test_paced_steps_with_an_all_reduce_run_on_cpu_devices():
+  """600 short data-parallel steps with an all-reduce, dispatched through `trainer.Pacer`
+  on 2 CPU devices, finish. Dispatched without it (the same loop, jaxlib 0.10.2, 2 cores)
+  they abort with a rendezvous "Termination timeout" after about 30 steps."""
+  env = dict(os.environ, XLA_FLAGS='--xla_force_host_platform_device_count=2 '
+             '--xla_cpu_collective_call_terminate_timeout_seconds=10')
+  run = subprocess.run([sys.executable, '-c', _COLLECTIVE_LOOP], capture_output=True,
+                       text=True, cwd=ROOT, env=env, timeout=300)
+  assert run.returncode == 0, run.stderr[-2000:]
+  devices, total = run.stdout.split()
+  assert devices == '2' and np.isfinite(float(total))

@@ -223,8 +223,10 @@ def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float
   (state, _), t_compile = _timed(step, state, batch)
   steps = max(5, 20 * repeats)
   start = time.perf_counter()
+  pace = trainer.Pacer()
   for _ in range(steps):
     state, metrics = step(state, batch)
+    pace(metrics['loss'])
   jax.block_until_ready(metrics)
   seconds = time.perf_counter() - start
   kind = jax.devices()[0].device_kind

@@ -17,6 +17,7 @@ checkpoints collectively. The workdir must be on a filesystem that every host se
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import functools
 import json
@@ -155,13 +156,47 @@ class _Accumulator:
 
   @classmethod
   def empty(cls, metrics_shape):
-    return cls(jax.tree_util.tree_map(jnp.zeros_like, metrics_shape), jnp.int32(0),
-               jnp.int32(-1))
+    return _empty_accumulator(metrics_shape)
 
+  @jax.jit
   def add(self, metrics, step):
+    """One jitted program (not one per metric), so that a step adds one computation to
+    what is in flight (`Pacer`)."""
     finite = jnp.isfinite(metrics['loss'])
     bad = jnp.where((self.bad_step < 0) & ~finite, step, self.bad_step)
     return _Accumulator(jax.tree_util.tree_map(jnp.add, self.sums, metrics), self.count + 1, bad)
+
+
+@jax.jit
+def _empty_accumulator(metrics_shape) -> _Accumulator:
+  return _Accumulator(jax.tree_util.tree_map(jnp.zeros_like, metrics_shape), jnp.int32(0),
+                      jnp.int32(-1))
+
+
+_add_trees = jax.jit(functools.partial(jax.tree_util.tree_map, jnp.add))
+
+
+class Pacer:
+  """Keeps the host at most `depth` steps ahead of the devices.
+
+  JAX dispatches asynchronously, so a loop of jitted steps runs ahead of the devices
+  until something reads a result. On a CPU whose cores are JAX devices
+  (`poke_jax/__init__.py`) that is not safe for programs with collectives: dispatched
+  about 30 data-parallel steps ahead on 2 cores, XLA's CPU client (jaxlib 0.10) leaves one
+  device's part of a step unlaunched while the other's waits for it in the all-reduce,
+  and aborts after 40 s with a rendezvous "Termination timeout" (or, with a longer
+  timeout, hangs); kept 2 steps ahead it runs (`tests/test_training.py`). Call the pacer
+  with an output of each step: it waits for the output of the step `depth` before.
+  """
+
+  def __init__(self, depth: int = 2):
+    self._pending = collections.deque()
+    self._depth = depth
+
+  def __call__(self, output) -> None:
+    self._pending.append(output)
+    if len(self._pending) > self._depth:
+      jax.block_until_ready(self._pending.popleft())
 
 
 def global_array(tree, sharding: NamedSharding):
@@ -250,11 +285,12 @@ def evaluate(config, params, source, mesh, max_batches: int = 0, step=None) -> d
                      f'train.eval_batch_size={bs}')
   step = step or jax.jit(functools.partial(eval_step, config), compiler_options=step_options())
   sharding = NamedSharding(mesh, P('data'))
-  totals = None
+  totals, pace = None, Pacer()
   for i in range(n):
     batch = global_array(input_pipeline.read(source, range(i * bs, (i + 1) * bs)), sharding)
     m = step(params, batch)
-    totals = m if totals is None else jax.tree_util.tree_map(jnp.add, totals, m)
+    totals = m if totals is None else _add_trees(totals, m)
+    pace(totals)
   return {k: float(v) / n for k, v in checkpointing.to_host(totals).items()}
 
 
@@ -401,11 +437,13 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   bar = tqdm.tqdm(total=t.num_steps, initial=start, desc='train', unit='step',
                   disable=not primary)
   tic, last = time.perf_counter(), start
+  pace = Pacer()
   try:
     for step in range(start, end):
       state, metrics = jitted(state, *next_batch(step))
       done = step + 1   # Steps are counted from 1, as in metrics.jsonl.
       acc = (_Accumulator.empty(metrics) if acc is None else acc).add(metrics, done)
+      pace(acc.count)
       saving = manager.should_save(done)
       bad_step = int(checkpointing.to_host(acc.bad_step)) if saving else -1
       if bad_step >= 0:  # Never checkpoint a non-finite state.
