@@ -116,8 +116,24 @@ for part in "$@"; do
           XLA_PYTHON_CLIENT_MEM_FRACTION=$share python3 experiments/sweep.py --variant $variant \
             --data_dir /tmp/gpu$pairs/data --out $runs --seeds $s ${POKER:-joint} > /tmp/poker_train_s$s.log 2>&1 &
         done
+        # With $WARM set, one more process compiles the evaluation's programs into the
+        # persistent cache while the seeds train: it evaluates the first run's first
+        # checkpoint on every suite of $EVALUATE (the programs take the parameters as
+        # arguments), so that the evaluation below finds them compiled.
+        warm=
+        if [ -n "${WARM:-}" ] && [ -n "${EVALUATE-near}" ]; then
+          first=$runs/${POKER%%[: ]*}_s${seeds%% *}
+          (for i in $(seq 300); do ls $first/checkpoints 2>/dev/null | grep -q '^[0-9]*$' && break; sleep 2; done
+           XLA_PYTHON_CLIENT_MEM_FRACTION=0.1 python3 -m poke_jax.experiments.evaluate --workdir $first \
+             --out /tmp/warm_eval --config=poke_jax/configs/default.py:$variant \
+             --config.eval.checkpoint=latest --config.eval.suites="$(echo ${EVALUATE-near,far,single} | tr / ,)" \
+             --config.eval.num_episodes=${EPISODES:-64} --config.eval.planners="greedy${baselines:+,$baselines}" \
+             > /tmp/warm_eval.log 2>&1
+           echo "warm-up evaluation exit $?: $((SECONDS - start)) s after training began" >> "$out/poker_times.txt") &
+          warm=$!
+        fi
         ok=1
-        for job in $(jobs -p | grep -v "^$monitor$"); do wait $job || ok=0; done
+        for job in $(jobs -p | grep -v -E "^($monitor|${warm:-none})$"); do wait $job || ok=0; done
         for s in $seeds; do
           filter < /tmp/poker_train_s$s.log >> "$out/poker.log"
           grep '^{' /tmp/poker_train_s$s.log | tee -a "$out/poker.jsonl"
@@ -132,6 +148,7 @@ for part in "$@"; do
       # keeps the groups that finished: poker_eval_GROUP.json, GROUP its suites joined by _.
       dirs=$(for spec in ${POKER:-joint}; do for s in $(echo ${SEEDS:-0} | tr , " "); do
         echo -n "$runs/${spec%%:*}_s$s,"; done; done | tr ',' '\n' | grep . | paste -sd,)
+      [ -n "${warm:-}" ] && { wait $warm; filter < /tmp/warm_eval.log | tail -5 >> "$out/poker.log"; }
       for group in $(echo "${EVALUATE-near,far,single}" | tr / " "); do
         start=$SECONDS; tag=$(echo $group | tr , _)
         python3 -m poke_jax.experiments.evaluate --workdirs "$dirs" --out $runs/eval_$tag \
