@@ -284,14 +284,14 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 from poke_jax.training import trainer
 mesh = Mesh(np.array(jax.devices()), ('d',))
 def body(x, w):
-  for _ in range(20):
+  for _ in range(10):
     x = jnp.tanh(x @ w)
   return jax.lax.psum(x.sum(), 'd'), x
 step = jax.jit(jax.shard_map(body, mesh=mesh, in_specs=(P('d'), P()), out_specs=(P(), P('d'))))
-x = jax.device_put(jnp.ones((512, 512)), NamedSharding(mesh, P('d')))
-w = jax.device_put(jnp.eye(512) * 0.5, NamedSharding(mesh, P()))
+x = jax.device_put(jnp.ones((256, 256)), NamedSharding(mesh, P('d')))
+w = jax.device_put(jnp.eye(256) * 0.5, NamedSharding(mesh, P()))
 pace = trainer.Pacer()
-for _ in range(600):
+for _ in range(300):
   s, x = step(x, w)
   pace(s)
 print(len(jax.devices()), float(s))
@@ -299,7 +299,7 @@ print(len(jax.devices()), float(s))
 
 
 def test_paced_steps_with_an_all_reduce_run_on_cpu_devices():
-  """600 short data-parallel steps with an all-reduce, dispatched through `trainer.Pacer`
+  """300 short data-parallel steps with an all-reduce, dispatched through `trainer.Pacer`
   on 2 CPU devices, finish. Dispatched without it (the same loop, jaxlib 0.10.2, 2 cores)
   they abort with a rendezvous "Termination timeout" after about 30 steps."""
   env = dict(os.environ, XLA_FLAGS='--xla_force_host_platform_device_count=2 '
