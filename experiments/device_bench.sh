@@ -114,7 +114,7 @@ for part in "$@"; do
       if [ "$(cat $runs.trained 2>/dev/null)" != "$trained" ]; then
         for s in $seeds; do
           XLA_PYTHON_CLIENT_MEM_FRACTION=$share python3 experiments/sweep.py --variant $variant \
-            --data_dir /tmp/gpu$pairs/data --out $runs --seeds $s ${POKER:-joint} > /tmp/poker_train_s$s.log 2>&1 &
+            --data_dir /tmp/gpu$pairs/data --out $runs --seeds $s ${POKER:-joint} > "$out/poker_train_s$s.log" 2>&1 &
         done
         # With $WARM set, one more process compiles the evaluation's programs into the
         # persistent cache while the seeds train: it evaluates the first run's first
@@ -135,8 +135,8 @@ for part in "$@"; do
         ok=1
         for job in $(jobs -p | grep -v -E "^($monitor|${warm:-none})$"); do wait $job || ok=0; done
         for s in $seeds; do
-          filter < /tmp/poker_train_s$s.log >> "$out/poker.log"
-          grep '^{' /tmp/poker_train_s$s.log | tee -a "$out/poker.jsonl"
+          filter < "$out/poker_train_s$s.log" >> "$out/poker.log"
+          grep '^{' "$out/poker_train_s$s.log" | tee -a "$out/poker.jsonl"
         done
         [ $ok = 1 ] && echo "$trained" > $runs.trained
         echo "train ${POKER:-joint} seeds ${SEEDS:-0} (seeds at once): $((SECONDS - start)) s, all ok $ok" | tee -a "$out/poker_times.txt"
