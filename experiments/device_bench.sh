@@ -111,6 +111,7 @@ for part in "$@"; do
       seeds=$(echo ${SEEDS:-0} | tr , " ")
       share=$(python3 -c "print(round(0.8 / $(echo $seeds | wc -w), 3))")
       trained="${POKER:-joint} ${SEEDS:-0}"
+      warm=
       if [ "$(cat $runs.trained 2>/dev/null)" != "$trained" ]; then
         for s in $seeds; do
           XLA_PYTHON_CLIENT_MEM_FRACTION=$share python3 experiments/sweep.py --variant $variant \
@@ -120,20 +121,20 @@ for part in "$@"; do
         # persistent cache while the seeds train: it evaluates the first run's first
         # checkpoint on every suite of $EVALUATE (the programs take the parameters as
         # arguments), so that the evaluation below finds them compiled.
-        warm=
         if [ -n "${WARM:-}" ] && [ -n "${EVALUATE-near}" ]; then
-          first=$runs/${POKER%%[: ]*}_s${seeds%% *}
+          spec=${POKER:-joint}; first=$runs/${spec%%[: ]*}_s${seeds%% *}
           (for i in $(seq 300); do ls $first/checkpoints 2>/dev/null | grep -q '^[0-9]*$' && break; sleep 2; done
            XLA_PYTHON_CLIENT_MEM_FRACTION=0.1 python3 -m poke_jax.experiments.evaluate --workdir $first \
              --out /tmp/warm_eval --config=poke_jax/configs/default.py:$variant \
              --config.eval.checkpoint=latest --config.eval.suites="$(echo ${EVALUATE-near,far,single} | tr / ,)" \
              --config.eval.num_episodes=${EPISODES:-64} --config.eval.planners="greedy${baselines:+,$baselines}" \
-             > /tmp/warm_eval.log 2>&1
+             > "$out/poker_warm_eval.log" 2>&1
            echo "warm-up evaluation exit $?: $((SECONDS - start)) s after training began" >> "$out/poker_times.txt") &
           warm=$!
         fi
         ok=1
         for job in $(jobs -p | grep -v -E "^($monitor|${warm:-none})$"); do wait $job || ok=0; done
+        [ $ok = 1 ] || { [ -n "$warm" ] && kill $warm; warm=; }
         for s in $seeds; do
           filter < "$out/poker_train_s$s.log" >> "$out/poker.log"
           grep '^{' "$out/poker_train_s$s.log" | tee -a "$out/poker.jsonl"
@@ -148,7 +149,7 @@ for part in "$@"; do
       # keeps the groups that finished: poker_eval_GROUP.json, GROUP its suites joined by _.
       dirs=$(for spec in ${POKER:-joint}; do for s in $(echo ${SEEDS:-0} | tr , " "); do
         echo -n "$runs/${spec%%:*}_s$s,"; done; done | tr ',' '\n' | grep . | paste -sd,)
-      [ -n "${warm:-}" ] && { wait $warm; filter < /tmp/warm_eval.log | tail -5 >> "$out/poker.log"; }
+      [ -n "$warm" ] && { wait $warm; filter < "$out/poker_warm_eval.log" | tail -5 >> "$out/poker.log"; }
       for group in $(echo "${EVALUATE-near,far,single}" | tr / " "); do
         start=$SECONDS; tag=$(echo $group | tr , _)
         python3 -m poke_jax.experiments.evaluate --workdirs "$dirs" --out $runs/eval_$tag \

@@ -302,7 +302,8 @@ def test_paced_steps_with_an_all_reduce_run_on_cpu_devices():
   """300 short data-parallel steps with an all-reduce, dispatched through `trainer.Pacer`
   on 2 CPU devices, finish. Dispatched without it (the same loop, jaxlib 0.10.2, 2 cores)
   they abort with a rendezvous "Termination timeout"."""
-  env = dict(os.environ, XLA_FLAGS='--xla_force_host_platform_device_count=2 '
+  env = dict(os.environ, JAX_PLATFORMS='cpu',
+             XLA_FLAGS='--xla_force_host_platform_device_count=2 '
              '--xla_cpu_collective_call_terminate_timeout_seconds=10')
   run = subprocess.run([sys.executable, '-c', _COLLECTIVE_LOOP], capture_output=True,
                        text=True, cwd=ROOT, env=env, timeout=300)
