@@ -111,6 +111,9 @@ for part in "$@"; do
       seeds=$(echo ${SEEDS:-0} | tr , " ")
       share=$(python3 -c "print(round(0.8 / $(echo $seeds | wc -w), 3))")
       trained="${POKER:-joint} ${SEEDS:-0}"
+      # The runs' workdirs (sweep.py names them NAME_sSEED), comma-separated.
+      dirs=$(for spec in ${POKER:-joint}; do for s in $seeds; do
+        echo -n "$runs/${spec%%:*}_s$s,"; done; done | tr ',' '\n' | grep . | paste -sd,)
       warm=
       if [ "$(cat $runs.trained 2>/dev/null)" != "$trained" ]; then
         for s in $seeds; do
@@ -122,7 +125,7 @@ for part in "$@"; do
         # checkpoint on every suite of $EVALUATE (the programs take the parameters as
         # arguments), so that the evaluation below finds them compiled.
         if [ -n "${WARM:-}" ] && [ -n "${EVALUATE-near}" ]; then
-          spec=${POKER:-joint}; first=$runs/${spec%%[: ]*}_s${seeds%% *}
+          first=${dirs%%,*}
           (for i in $(seq 300); do ls $first/checkpoints 2>/dev/null | grep -q '^[0-9]*$' && break; sleep 2; done
            XLA_PYTHON_CLIENT_MEM_FRACTION=0.1 python3 -m poke_jax.experiments.evaluate --workdir $first \
              --out /tmp/warm_eval --config=poke_jax/configs/default.py:$variant \
@@ -147,8 +150,6 @@ for part in "$@"; do
       # $EVALUATE: groups of suites separated by '/', each evaluated in its own process
       # (compiled programs shared through the persistent cache), so that a call cut short
       # keeps the groups that finished: poker_eval_GROUP.json, GROUP its suites joined by _.
-      dirs=$(for spec in ${POKER:-joint}; do for s in $(echo ${SEEDS:-0} | tr , " "); do
-        echo -n "$runs/${spec%%:*}_s$s,"; done; done | tr ',' '\n' | grep . | paste -sd,)
       [ -n "$warm" ] && { wait $warm; filter < "$out/poker_warm_eval.log" | tail -5 >> "$out/poker.log"; }
       for group in $(echo "${EVALUATE-near,far,single}" | tr / " "); do
         start=$SECONDS; tag=$(echo $group | tr , _)

@@ -131,12 +131,12 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   # comparing the images at every step.
   retry = planners_lib.uses_model(name) and bool(config.eval.get('retry_missed', False))
   missed = jnp.zeros((b, config.data.location_grid ** 2), bool)
-  images, actions, executed, positions, seen = [], [], [], [], []
+  images, actions, executed, positions, skipped = [], [], [], [], []
   done = np.zeros(b, bool)
   for t in range(max_pokes):
     images.append(frame.rgb)
     positions.append(pos)
-    seen.append(missed)
+    skipped.append(missed)
     action, stop, location = act(t, states, frame, missed)
     done = done | np.asarray(stop) | (t >= budget)
     actions.append(action)
@@ -148,17 +148,17 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
       missed = _missed_after(missed, location, frame.rgb, step['frame'].rgb,
                              jnp.asarray(~done))
     frame, pos, quat = step['frame'], step['pos'], step['quat']
-  images, actions, pos, quat, positions, seen = jax.device_get(
-      (images, actions, pos, quat, positions, seen))
+  images, actions, pos, quat, positions, skipped = jax.device_get(
+      (images, actions, pos, quat, positions, skipped))
   rest = max_pokes - len(images)
   final = np.asarray(jax.device_get(frame.rgb))
   images = np.stack(images + [final] * (rest + 1), 1)
   actions = np.stack(actions + [np.zeros_like(actions[0])] * rest, 1).astype(np.float32)
   executed = np.stack(executed + [np.zeros(b, bool)] * rest, 1)
   positions = np.stack(positions + [pos] * (rest + 1), 1)
-  seen = np.stack(seen + [np.zeros_like(seen[0])] * rest, 1)
+  skipped = np.stack(skipped + [np.zeros_like(skipped[0])] * rest, 1)
   return dict(images=images, actions=actions, executed=executed, positions=positions,
-              missed=seen,
+              missed=skipped,
               num_pokes=executed.sum(1).astype(np.int32), start_pos=host['pos'],
               start_quat=host['quat'], final_pos=pos, final_quat=quat,
               goal_pos=host['goal_pos'], goal_quat=host['goal_quat'],

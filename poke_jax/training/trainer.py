@@ -154,9 +154,11 @@ class _Accumulator:
   count: jax.Array
   bad_step: jax.Array
 
-  @classmethod
-  def empty(cls, metrics_shape):
-    return _empty_accumulator(metrics_shape)
+  @staticmethod
+  @jax.jit
+  def empty(metrics_shape) -> _Accumulator:
+    return _Accumulator(jax.tree_util.tree_map(jnp.zeros_like, metrics_shape), jnp.int32(0),
+                        jnp.int32(-1))
 
   @jax.jit
   def add(self, metrics, step):
@@ -165,12 +167,6 @@ class _Accumulator:
     finite = jnp.isfinite(metrics['loss'])
     bad = jnp.where((self.bad_step < 0) & ~finite, step, self.bad_step)
     return _Accumulator(jax.tree_util.tree_map(jnp.add, self.sums, metrics), self.count + 1, bad)
-
-
-@jax.jit
-def _empty_accumulator(metrics_shape) -> _Accumulator:
-  return _Accumulator(jax.tree_util.tree_map(jnp.zeros_like, metrics_shape), jnp.int32(0),
-                      jnp.int32(-1))
 
 
 _add_trees = jax.jit(functools.partial(jax.tree_util.tree_map, jnp.add))
