@@ -8,6 +8,8 @@ bootstrap 95% interval over tasks, `metrics.paired_ratio`).
 Each NAME is one model evaluated once per training seed on the same task set as the
 --reference file (checked task by task, as `compare_planners.py` does); `single` is
 compared on pose error, the other suites on --metric. One line per NAME and suite.
+--reference may name several files (FILE,FILE,...: a learned reference planner's
+training seeds), pooled per task the same way.
 """
 
 import argparse
@@ -24,13 +26,14 @@ from poke_jax.evaluation import metrics  # pylint: disable=g-import-not-at-top,w
 def main(argv=None):
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument('models', nargs='+', help='NAME=FILE,FILE,...: one file a seed')
-  parser.add_argument('--reference', required=True, help='The evaluation holding the reference.')
+  parser.add_argument('--reference', required=True,
+                      help='The evaluation holding the reference (FILE,FILE,...: one a seed).')
   parser.add_argument('--reference_planner', default='blob')
   parser.add_argument('--planner', default='greedy')
   parser.add_argument('--metric', default='relative_location_error')
   parser.add_argument('--suites', default='near,far,single')
   args = parser.parse_args(argv)
-  reference = compare_planners.load(args.reference)
+  references = [compare_planners.load(f) for f in args.reference.split(',')]
   print(f'training seeds pooled: per task the mean over seeds of {args.planner}, against '
         f'{args.reference_planner} on the same tasks')
   for spec in args.models:
@@ -40,9 +43,17 @@ def main(argv=None):
     runs = [compare_planners.load(f) for f in files.split(',')]
     for suite in args.suites.split(','):
       key = compare_planners.suite_metric(suite, args.metric)
-      if args.reference_planner not in reference.get(suite, {}):
-        raise SystemExit(f'{args.reference}: no {args.reference_planner!r} on {suite!r}')
-      theirs = reference[suite][args.reference_planner]['episodes']
+      ref_episodes = []
+      for f, reference in zip(args.reference.split(','), references):
+        if args.reference_planner not in reference.get(suite, {}):
+          raise SystemExit(f'{f}: no {args.reference_planner!r} on {suite!r}')
+        ref_episodes.append(reference[suite][args.reference_planner]['episodes'])
+      theirs = ref_episodes[0]
+      for f, other in zip(args.reference.split(',')[1:], ref_episodes[1:]):
+        if not compare_planners.same_tasks(
+            compare_planners.task_set(suite, args.reference_planner, other),
+            compare_planners.task_set(suite, args.reference_planner, theirs)):
+          raise SystemExit(f'{f}: {suite} has other tasks than {args.reference.split(",")[0]}')
       episodes = []
       for f, run in zip(files.split(','), runs):
         if args.planner not in run.get(suite, {}):
@@ -54,7 +65,7 @@ def main(argv=None):
           raise SystemExit(f'{f}: {suite} has other tasks than {args.reference}')
         episodes.append(np.asarray(mine[key], float))
       pooled = np.mean(episodes, 0)
-      ref = np.asarray(theirs[key], float)
+      ref = np.mean([np.asarray(e[key], float) for e in ref_episodes], 0)
       c = metrics.paired_ratio(pooled, ref)
       seeds = ', '.join(f'{e.mean():.3f}' for e in episodes)
       print(f'{name:<13} {suite:<7} {key:<24} {args.planner} {pooled.mean():.3f} (seed means '

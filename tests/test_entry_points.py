@@ -68,6 +68,19 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   own = [l.split(' = ')[1] for l in compare(metrics_json).stdout.splitlines()
          if 'greedy / blob' in l]
   assert len(across) == 2 and across == own
+  # Seeds pooled task by task, the reference pooled too; a reference seed of other tasks
+  # is refused.
+  pool = lambda *a: subprocess.run(
+      [sys.executable, str(ROOT / 'experiments' / 'pool_seeds.py'), *map(str, a)],
+      cwd=ROOT, capture_output=True, text=True, timeout=300)
+  twice = f'{metrics_json},{metrics_json}'
+  out = pool('--reference', twice, '--reference_planner', 'greedy', '--suites', 'near,far',
+             f'same={twice}')
+  assert out.returncode == 0, out.stderr[-3000:]
+  assert [l.split(' = ')[1][:5] for l in out.stdout.splitlines()[1:]] == ['1.000'] * 2
+  out = pool('--reference', f'{metrics_json},{tmp_path / "moved.json"}', '--reference_planner',
+             'greedy', '--suites', 'far', f'same={metrics_json}')
+  assert out.returncode != 0 and 'other tasks' in out.stderr.strip().splitlines()[-1]
   # Two runs evaluated together (here the same run twice): the model's planner per run.
   # In this process, whose tiny world's episode programs the evaluation tests compiled.
   twin = tmp_path / 'twin'

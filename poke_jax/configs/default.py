@@ -75,13 +75,15 @@ def data_config() -> ml_collections.ConfigDict:
       batch_size=256,               # Episodes simulated together.
       num_threads=0,                # C engine threads (0: all cores).
       # 'No poke' (the 11th length bin) labels pairs in which no object moved
-      # no_poke_distance (m) or more: half eval.success_distance, so that a planner that
-      # stops on it stops well inside the goal's tolerance. A no_poke_fraction of steps
+      # no_poke_distance (m) or more: eval.success_distance, so that a planner that stops
+      # on it stops once the goal is reached within the evaluation's tolerance (half of it
+      # leaves greedy poking objects 2 cm from their goals, and a poke that close often
+      # sends them far off: experiments/results/poker_cpu.md). A no_poke_fraction of steps
       # pokes nothing and shows the scene placed again, objects shifted by less than that
       # distance and turned by up to no_poke_turn (rad). 0 m: only steps that pokes
       # nothing, their two images identical.
       no_poke_fraction=0.1,
-      no_poke_distance=0.015,
+      no_poke_distance=0.03,
       no_poke_turn=0.5,
       moved_threshold=0.01,         # m: a poke "moved" something if an object moved this far.
       location_grid=20,             # Label bins, as in the paper.
@@ -299,6 +301,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.sim.num_objects = config.sim.min_objects = 1
     config.sim.push_steps = 10            # The force acts for 40 ms.
     config.sim.poke_length = (0.02, 0.10)  # Above data.no_poke_distance; 8 mm a bin.
+    config.data.no_poke_distance = 0.015   # Below the shortest poke's 2 cm.
     # A 2 cm reach, as a 2 cm fingertip's: a poke decoded at a location bin's centre
     # (a 3.3 cm square) beside the 5 cm wide rectangle still touches it.
     config.sim.poke_reach = 0.02
