@@ -62,7 +62,7 @@ def main(argv=None):
         if not compare_planners.same_tasks(
             compare_planners.task_set(suite, args.planner, mine),
             compare_planners.task_set(suite, args.reference_planner, theirs)):
-          raise SystemExit(f'{f}: {suite} has other tasks than {args.reference}')
+          raise SystemExit(f'{f}: {suite} has other tasks than {args.reference.split(",")[0]}')
         episodes.append(np.asarray(mine[key], float))
       pooled = np.mean(episodes, 0)
       ref = np.mean([np.asarray(e[key], float) for e in ref_episodes], 0)

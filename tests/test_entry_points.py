@@ -73,14 +73,20 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   pool = lambda *a: subprocess.run(
       [sys.executable, str(ROOT / 'experiments' / 'pool_seeds.py'), *map(str, a)],
       cwd=ROOT, capture_output=True, text=True, timeout=300)
-  twice = f'{metrics_json},{metrics_json}'
-  out = pool('--reference', twice, '--reference_planner', 'greedy', '--suites', 'near,far',
-             f'same={twice}')
+  tripled = json.loads(metrics_json.read_text())
+  for suite in ('near', 'far'):
+    errors = tripled[suite]['greedy']['episodes']['relative_location_error']
+    tripled[suite]['greedy']['episodes']['relative_location_error'] = [3 * e for e in errors]
+  (tmp_path / 'tripled.json').write_text(json.dumps(tripled))
+  # Reference per task (e + 3e) / 2 = 2e, the model's seeds (e + e) / 2 = e: 0.500.
+  out = pool('--reference', f'{metrics_json},{tmp_path / "tripled.json"}', '--reference_planner',
+             'greedy', '--suites', 'near,far', f'same={metrics_json},{metrics_json}')
   assert out.returncode == 0, out.stderr[-3000:]
-  assert [l.split(' = ')[1][:5] for l in out.stdout.splitlines()[1:]] == ['1.000'] * 2
+  assert [l.split(' = ')[1][:5] for l in out.stdout.splitlines()[1:]] == ['0.500'] * 2
   out = pool('--reference', f'{metrics_json},{tmp_path / "moved.json"}', '--reference_planner',
              'greedy', '--suites', 'far', f'same={metrics_json}')
-  assert out.returncode != 0 and 'other tasks' in out.stderr.strip().splitlines()[-1]
+  assert out.returncode != 0
+  assert 'moved.json: far has other tasks' in out.stderr.strip().splitlines()[-1]
   # Two runs evaluated together (here the same run twice): the model's planner per run.
   # In this process, whose tiny world's episode programs the evaluation tests compiled.
   twin = tmp_path / 'twin'

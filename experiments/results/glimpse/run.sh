@@ -12,7 +12,8 @@
 set -euo pipefail
 out=${1:?usage: run.sh OUT [SEEDS]}; seeds=${2:-0,1,2}; mkdir -p "$out"
 results=experiments/results
-[ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" | tail -1
+[ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" \
+    --config.data.no_poke_distance=0.015 | tail -1
 for seed in ${seeds//,/ }; do
   python experiments/sweep.py --data_dir "$out/arena/data" --out "$out" --seeds $seed \
     glimpse:model.glimpse=24 | grep '^{' | tee -a "$out/results.jsonl"

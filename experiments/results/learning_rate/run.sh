@@ -7,7 +7,8 @@
 # config); each run's validation (the whole split) is one JSON line in OUT/results.jsonl.
 set -euo pipefail
 out=${1:?usage: run.sh OUT}; mkdir -p "$out"
-[ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" | tail -1
+[ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" \
+    --config.data.no_poke_distance=0.015 | tail -1
 sweep() { python experiments/sweep.py --data_dir "$out/arena/data" --out "$out" "$@" \
   | grep '^{' | tee -a "$out/results.jsonl"; }
 # The runs measure the model without the location map (model.location_map off).

@@ -11,7 +11,8 @@
 # OUT/results.jsonl; the greedy decoding's own open-loop figures in OUT/decode.jsonl.
 set -euo pipefail
 out=${1:?usage: run.sh OUT}; mkdir -p "$out"
-[ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" | tail -1
+[ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" \
+    --config.data.no_poke_distance=0.015 | tail -1
 sweep() { python experiments/sweep.py --data_dir "$out/arena/data" --out "$out" "$@" \
   | grep '^{' | tee -a "$out/results.jsonl"; }
 sweep --seeds 0,1,2 locmap:model.location_map=True

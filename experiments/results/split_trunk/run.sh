@@ -20,7 +20,8 @@ P
 }
 [ -d "$out/plane/data" ] || python -m poke_jax.experiments.generate --workdir "$out/plane" \
   --config=poke_jax/configs/default.py:sim2d_cpu --config.data.num_pokes=20000 | tail -1
-[ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" | tail -1
+[ -d "$out/arena/data" ] || python -m poke_jax.experiments.generate --workdir "$out/arena" \
+    --config.data.no_poke_distance=0.015 | tail -1
 for seed in ${SEEDS:-0 1}; do
   for split in True False; do
     name=plane_split${split}_s$seed
