@@ -23,6 +23,23 @@ import compare_planners  # pylint: disable=g-import-not-at-top,wrong-import-posi
 from poke_jax.evaluation import metrics  # pylint: disable=g-import-not-at-top,wrong-import-position
 
 
+def _seed_episodes(files: list, runs: list, suite: str, planner: str, tasks=None,
+                   against: str = '') -> list:
+  """Each seed's episodes of `planner` on `suite`, every seed checked to hold `tasks` (a
+  `compare_planners.task_set`; default the first seed's, `against` names their file)."""
+  episodes = []
+  for f, run in zip(files, runs):
+    if planner not in run.get(suite, {}):
+      raise SystemExit(f'{f}: no {planner!r} on {suite!r}')
+    mine = run[suite][planner]['episodes']
+    if tasks is None:
+      tasks, against = compare_planners.task_set(suite, planner, mine), f
+    elif not compare_planners.same_tasks(compare_planners.task_set(suite, planner, mine), tasks):
+      raise SystemExit(f'{f}: {suite} has other tasks than {against}')
+    episodes.append(mine)
+  return episodes
+
+
 def main(argv=None):
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument('models', nargs='+', help='NAME=FILE,FILE,...: one file a seed')
@@ -33,39 +50,30 @@ def main(argv=None):
   parser.add_argument('--metric', default='relative_location_error')
   parser.add_argument('--suites', default='near,far,single')
   args = parser.parse_args(argv)
-  references = [compare_planners.load(f) for f in args.reference.split(',')]
+  suites = args.suites.split(',')
+  ref_files = args.reference.split(',')
+  ref_runs = [compare_planners.load(f) for f in ref_files]
+  # Per suite: the reference's episodes, one list a seed, and their task set.
+  references = {}
+  for suite in suites:
+    theirs = _seed_episodes(ref_files, ref_runs, suite, args.reference_planner)
+    references[suite] = theirs, compare_planners.task_set(suite, args.reference_planner,
+                                                          theirs[0])
   print(f'training seeds pooled: per task the mean over seeds of {args.planner}, against '
         f'{args.reference_planner} on the same tasks')
   for spec in args.models:
     name, eq, files = spec.partition('=')
     if not eq or not files:
       raise SystemExit(f'{spec!r}: not NAME=FILE,FILE,...')
-    runs = [compare_planners.load(f) for f in files.split(',')]
-    for suite in args.suites.split(','):
+    files = files.split(',')
+    runs = [compare_planners.load(f) for f in files]
+    for suite in suites:
       key = compare_planners.suite_metric(suite, args.metric)
-      ref_episodes = []
-      for f, reference in zip(args.reference.split(','), references):
-        if args.reference_planner not in reference.get(suite, {}):
-          raise SystemExit(f'{f}: no {args.reference_planner!r} on {suite!r}')
-        ref_episodes.append(reference[suite][args.reference_planner]['episodes'])
-      theirs = ref_episodes[0]
-      for f, other in zip(args.reference.split(',')[1:], ref_episodes[1:]):
-        if not compare_planners.same_tasks(
-            compare_planners.task_set(suite, args.reference_planner, other),
-            compare_planners.task_set(suite, args.reference_planner, theirs)):
-          raise SystemExit(f'{f}: {suite} has other tasks than {args.reference.split(",")[0]}')
-      episodes = []
-      for f, run in zip(files.split(','), runs):
-        if args.planner not in run.get(suite, {}):
-          raise SystemExit(f'{f}: no {args.planner!r} on {suite!r}')
-        mine = run[suite][args.planner]['episodes']
-        if not compare_planners.same_tasks(
-            compare_planners.task_set(suite, args.planner, mine),
-            compare_planners.task_set(suite, args.reference_planner, theirs)):
-          raise SystemExit(f'{f}: {suite} has other tasks than {args.reference.split(",")[0]}')
-        episodes.append(np.asarray(mine[key], float))
+      theirs, tasks = references[suite]
+      episodes = [np.asarray(e[key], float) for e in _seed_episodes(
+          files, runs, suite, args.planner, tasks, ref_files[0])]
       pooled = np.mean(episodes, 0)
-      ref = np.mean([np.asarray(e[key], float) for e in ref_episodes], 0)
+      ref = np.mean([np.asarray(e[key], float) for e in theirs], 0)
       c = metrics.paired_ratio(pooled, ref)
       seeds = ', '.join(f'{e.mean():.3f}' for e in episodes)
       print(f'{name:<13} {suite:<7} {key:<24} {args.planner} {pooled.mean():.3f} (seed means '
