@@ -4,6 +4,7 @@ import json
 import pathlib
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import orbax.checkpoint as ocp
 import pytest
@@ -16,6 +17,7 @@ from poke_jax.evaluation import runner
 from poke_jax.planning import episodes
 from poke_jax.planning import planners
 from poke_jax.planning import tasks as tasks_lib
+from poke_jax.sim import actions
 from poke_jax.sim import geometry
 from poke_jax.training import trainer
 
@@ -152,6 +154,12 @@ def test_metrics_fold_axes():
   np.testing.assert_allclose(m['stopped'], [1.0, 0.0])
   summary = metrics.summarize(m, ['cube', 'can'])
   assert summary['stopped_when_solved'] == dict(rate=1.0, solved=1)
+  assert summary['diverged'] == 0
+  # An episode ended early by diverged physics did not stop by itself.
+  m = metrics.episode_metrics(dict(traj, diverged=np.array([True, False])),
+                              np.array([True, False]), 0.03)
+  np.testing.assert_allclose(m['stopped'], [0.0, 0.0])
+  assert metrics.summarize(m)['diverged'] == 1
   assert summary['pokes_histogram'][3] == 1 and summary['pokes_histogram'][10] == 1
   assert summary['per_object']['can']['relative_location_error']['mean'] == 1.0
 
@@ -309,6 +317,31 @@ def test_oracle_contact_and_slide_on_model(world):
     slide_on = 0.0 if np.isinf(a) else (stroke / 0.4) ** 2 / (2 * a)
     np.testing.assert_allclose(end - (-contact - fr) + slide_on, gain * 0.06, atol=1e-6)
     assert not overshoots
+
+
+def test_a_poke_whose_physics_diverges_is_undone(evaluation, eval_config):
+  """MJX's single-precision step can turn a violent state non-finite (in the arena, an
+  object flung off the table and met by the descending finger): `advance` keeps such an
+  episode's state as it was and flags it, and the other episodes poke on. Here episode
+  0's target flies at 1e30 m/s, which overflows its step."""
+  del evaluation  # Its programs (2 episodes of `near`) are reused.
+  world = runner.suite_world(eval_config, 'near')
+  tasks = runner.suite_tasks(eval_config, 'near', 2)[1]
+  fns = episodes.physics(world)
+  states, _ = fns['begin'](tasks)
+  dof = world.dof_adr[int(tasks.target[0])]
+  flung = states.replace(data=states.data.replace(qvel=states.data.qvel.at[0, dof].set(1e30)))
+  pokes = jax.vmap(lambda s, k, i: actions.random_object_poke(world, s, k, i))(
+      states, jax.random.split(jax.random.key(0), 2), tasks.target)
+  after, step = fns['advance'](flung, pokes, jnp.zeros(2, bool), tasks.target)
+  assert np.asarray(step['diverged']).tolist() == [True, False]
+  assert np.asarray(episodes.finite(after)).tolist() == [True, True]
+  np.testing.assert_array_equal(after.data.qpos[0], flung.data.qpos[0])
+  np.testing.assert_array_equal(after.data.qvel[0], flung.data.qvel[0])
+  assert np.abs(np.asarray(after.data.qpos[1] - states.data.qpos[1])).max() > 0
+  stopped, step = fns['advance'](flung, pokes, jnp.ones(2, bool), tasks.target)
+  np.testing.assert_array_equal(stopped.data.qvel, flung.data.qvel)
+  assert not np.asarray(step['diverged']).any()    # Ended episodes are not poked.
 
 
 def test_episode_compiles_once_per_batch_size(evaluation, eval_config):

@@ -6,6 +6,8 @@ pose_error_deg: angle between the object's major axes in the final and goal stat
   footprints without a long axis (squares; for round objects the figure means little).
 num_pokes: pokes executed. success: final distance below `eval.success_distance`.
 stopped: the planner stopped by itself, before its poke budget ran out.
+diverged (counted, not summarized): episodes ended by a poke whose physics diverged (a
+  non-finite state, undone: `episodes.run`); their metrics are those of the state before it.
 distance_curve (per episode, not summarized): the target's distance to its goal before
   each poke and at the end, [max_pokes + 1] (the paper's Figure 5c plots its mean).
 
@@ -35,7 +37,8 @@ def _yaw(quat: np.ndarray) -> np.ndarray:
 def episode_metrics(traj: dict, long_axis: np.ndarray, success_distance: float) -> dict:
   """Per-episode metric arrays [B] of trajectories (see `episodes.run`); `long_axis` [B]
   says whether each target has a major axis (else headings fold modulo 90 deg). A planner
-  that used fewer pokes than its episode's `budget` stopped itself."""
+  that used fewer pokes than its episode's `budget` stopped itself, unless its physics
+  diverged."""
   goal = traj['goal_pos'][:, :2]
   initial = np.linalg.norm(traj['start_pos'][:, :2] - goal, axis=-1)
   final = np.linalg.norm(traj['final_pos'][:, :2] - goal, axis=-1)
@@ -44,11 +47,12 @@ def episode_metrics(traj: dict, long_axis: np.ndarray, success_distance: float) 
   pose = np.degrees(np.minimum(diff, period - diff))
   pokes = np.asarray(traj['num_pokes'], np.float64)
   budget = np.asarray(traj['budget'], np.float64)
+  diverged = np.asarray(traj.get('diverged', np.zeros(len(pokes), bool)), bool)
   return dict(relative_location_error=final / np.maximum(initial, 1e-6),
               pose_error_deg=pose, num_pokes=pokes,
               success_rate=(final < success_distance).astype(np.float64),
-              stopped=(pokes < budget).astype(np.float64),
-              final_distance=final, initial_distance=initial,
+              stopped=((pokes < budget) & ~diverged).astype(np.float64),
+              diverged=diverged, final_distance=final, initial_distance=initial,
               **({} if 'positions' not in traj else dict(distance_curve=np.linalg.norm(
                   traj['positions'][..., :2] - goal[:, None], axis=-1))))
 
@@ -74,11 +78,13 @@ def describe(values: np.ndarray) -> dict:
 
 def summarize(per_episode: dict, objects: Sequence[str] | None = None) -> dict:
   """Every metric's `describe`, the episode count, the histogram of pokes used, how often
-  the planner stopped by itself among the episodes it solved, and (with `objects` [B],
+  the planner stopped by itself among the episodes it solved, the episodes whose physics
+  diverged (`diverged`, a count), and (with `objects` [B],
   each episode's target name) a per-object breakdown of means and medians."""
   out = {k: describe(per_episode[k]) for k in METRICS}
   n = len(per_episode['num_pokes'])
   out['num_episodes'] = int(n)
+  out['diverged'] = int(np.sum(per_episode.get('diverged', 0)))
   pokes = per_episode['num_pokes'].astype(int)
   out['pokes_histogram'] = np.bincount(pokes, minlength=pokes.max(initial=0) + 1).tolist()
   solved = per_episode['success_rate'] > 0

@@ -206,7 +206,7 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
       summary = metrics_lib.summarize(per_episode, objects)
       summary['episodes'] = dict(object=objects.tolist(), **{
           k: np.asarray(per_episode[k]).tolist()
-          for k in metrics_lib.METRICS + ('distance_curve',)})
+          for k in metrics_lib.METRICS + ('diverged', 'distance_curve')})
       results[suite][planner] = summary
       trajectories[suite, planner] = (suite_parts[0][0], traj)
       if verbose:
@@ -216,7 +216,8 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
               f'[{rel["mean_ci"][0]:.3f}, {rel["mean_ci"][1]:.3f}] median {rel["median"]:.3f}, '
               f'pose error {r["pose_error_deg"]["mean"]:.1f} deg, pokes '
               f'{r["num_pokes"]["mean"]:.1f}, success {r["success_rate"]["mean"]:.2f}, '
-              f'stopped {r["stopped"]["mean"]:.2f}', flush=True)
+              f'stopped {r["stopped"]["mean"]:.2f}'
+              + (f', physics diverged on {r["diverged"]}' if r['diverged'] else ''), flush=True)
   if out_dir is not None:
     write_outputs(out_dir, results, trajectories, ev.filmstrips)
   return results

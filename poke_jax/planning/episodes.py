@@ -9,7 +9,10 @@ over the batch's episodes and compiled once per world and batch size:
            given the location bins whose pokes left the image unchanged
            (`planners.missed_after`);
   advance: the poke of every episode that goes on (a stopped episode keeps its state,
-           `world.select`), the next image and the target's pose.
+           `world.select`), the next image and the target's pose. A poke whose physics
+           diverges (a non-finite state: MJX's single-precision solver can blow up on a
+           violent contact, such as an object flung off the table and then met by the
+           descending finger) is undone and ends its episode, marked `diverged`.
 The blob baseline plans on the host (OpenCV) between the same begin and advance, so the
 physics, which dominates compile time, is compiled once for every planner. An episode
 ends when its planner stops or after its task's poke budget (at most `eval.max_pokes`);
@@ -34,11 +37,17 @@ _ACT: dict = {}
 _missed_after = jax.jit(planners_lib.missed_after)
 
 
+def finite(states: world_lib.State) -> jax.Array:
+  """Per world of a batch [B]: whether its physics state (qpos and qvel) is finite."""
+  return (jnp.isfinite(states.data.qpos).all(-1) & jnp.isfinite(states.data.qvel).all(-1))
+
+
 def physics(world: world_lib.PokeWorld) -> dict:
   """`begin(tasks)` -> (states, first) and `advance(states, pokes, done, target)` ->
   (states, step) of `world`, jitted programs over a batch of episodes, built once per
   world: `first` and `step` hold the `frame` rendered and the target's `pos` and `quat`;
-  `first` also the `goal_rgb` image and the settled `goal_pos` and `goal_quat`. The
+  `first` also the `goal_rgb` image and the settled `goal_pos` and `goal_quat`; `step`
+  also `diverged` [B], the episodes whose poke gave a non-finite state (kept as they were). The
   physics runs as the world's batch functions (`place_batch`, `poke_batch`), not as a
   `vmap` of its per-world ones, whose batched while loops take twice as long to trace."""
   if id(world) not in _PHYSICS:
@@ -52,8 +61,10 @@ def physics(world: world_lib.PokeWorld) -> dict:
                          goal_quat=goal_quat)
 
     def advance(states, actions, done, target):
-      states = world.select(done, states, world.poke_batch(states, actions))
-      return states, observe(states, target)
+      poked = world.poke_batch(states, actions)
+      diverged = ~done & ~finite(poked)
+      states = world.select(done | diverged, states, poked)
+      return states, dict(observe(states, target), diverged=diverged)
 
     _PHYSICS[id(world)] = (world, dict(begin=jax.jit(begin), advance=jax.jit(advance)))
   return _PHYSICS[id(world)][1]
@@ -100,7 +111,9 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
         seed: int = 0) -> dict:
   """Runs planner `name` on every task of a batch; returns the trajectories as numpy:
   images [B, max_pokes + 1, H, W, 3] (before each step, then the final image), actions
-  [B, max_pokes, 4], executed [B, max_pokes], num_pokes [B], the location bins each step's
+  [B, max_pokes, 4], executed [B, max_pokes], num_pokes [B], `diverged` [B] (an episode
+  whose poke's physics diverged: that poke is undone, not counted as executed, and the
+  episode ends), the location bins each step's
   planner was told to skip (`missed` [B, max_pokes, L]; all False unless a model planner
   runs under `eval.retry_missed`), the target's poses at the
   start (`start_pos`, `start_quat`), the end (`final_*`) and the goal (`goal_*`), the
@@ -133,17 +146,21 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   missed = jnp.zeros((b, config.data.location_grid ** 2), bool)
   images, actions, executed, positions, skipped = [], [], [], [], []
   done = np.zeros(b, bool)
+  diverged = np.zeros(b, bool)
   for t in range(max_pokes):
     images.append(frame.rgb)
     positions.append(pos)
     skipped.append(missed)
     action, stop, location = act(t, states, frame, missed)
-    done = done | np.asarray(stop) | (t >= budget)
+    done = done | np.asarray(stop) | (t >= budget) | diverged
     actions.append(action)
     executed.append(~done)
     if done.all():   # Nothing moves any more.
       break
     states, step = fns['advance'](states, action, jnp.asarray(done), target)
+    new = np.asarray(step['diverged'])
+    diverged |= new
+    executed[-1] = executed[-1] & ~new
     if retry:
       missed = _missed_after(missed, location, frame.rgb, step['frame'].rgb,
                              jnp.asarray(~done))
@@ -158,7 +175,7 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   positions = np.stack(positions + [pos] * (rest + 1), 1)
   skipped = np.stack(skipped + [np.zeros_like(skipped[0])] * rest, 1)
   return dict(images=images, actions=actions, executed=executed, positions=positions,
-              missed=skipped,
+              missed=skipped, diverged=diverged,
               num_pokes=executed.sum(1).astype(np.int32), start_pos=host['pos'],
               start_quat=host['quat'], final_pos=pos, final_quat=quat,
               goal_pos=host['goal_pos'], goal_quat=host['goal_quat'],
