@@ -96,7 +96,8 @@ def claims(suite: str, cols: dict) -> list[dict]:
 def report(results: dict, seeds: Sequence[int], planners: Sequence[str] = PLANNERS,
            baselines: Sequence[str] = BASELINES) -> dict:
   """Per suite of `results` that `FIGURES` names: every column's mean [interval] and
-  median, and the claims they test."""
+  median, the claims they test, and the runs whose physics diverged on some episodes
+  ({label: episodes}, `episodes.run` undoes such a poke and ends the episode)."""
   out = {}
   for suite, (figure, metric, title) in FIGURES.items():
     if suite not in results:
@@ -105,7 +106,9 @@ def report(results: dict, seeds: Sequence[int], planners: Sequence[str] = PLANNE
     out[suite] = dict(figure=figure, metric=metric, title=title,
                       columns={k: dict(tasks=int(v.shape[1]), seeds=int(v.shape[0]),
                                        **studies.describe(v)) for k, v in cols.items()},
-                      claims=claims(suite, cols))
+                      claims=claims(suite, cols),
+                      diverged={k: int(r.get('diverged', 0))
+                                for k, r in results[suite].items() if r.get('diverged', 0)})
   return out
 
 
@@ -124,6 +127,10 @@ def markdown(rep: dict, header: Sequence[str] = ()) -> str:
       for c in r['claims']:
         lines.append(f'| {c["claim"]} | {c["difference"]:.3f} | [{c["ci"][0]:.3f}, '
                      f'{c["ci"][1]:.3f}] | {c["verdict"]} |')
+    if r.get('diverged'):
+      runs = ', '.join(f'{k} on {n}' for k, n in r['diverged'].items())
+      lines += ['', f'The physics diverged (a non-finite state; the poke undone and its '
+                    f'episode ended there) for {runs} of the tasks.']
   return '\n'.join(lines) + '\n'
 
 

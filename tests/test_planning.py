@@ -83,6 +83,13 @@ def test_paper_figures_compare_seeds_of_both_models_with_blob_on_the_same_tasks(
   assert (tmp_path / 'fig5b.png').stat().st_size > 0
   assert json.loads((tmp_path / 'paper_figures.json').read_text())['report']['far']
   assert paper_figures.report({'near': results['far']}, seeds=(0, 1)) == {}
+  assert rep['far']['diverged'] == {} and 'diverged' not in text
+  # A run whose physics diverged on an episode is named under its table.
+  flagged = {'far': dict(results['far'], **{'greedy@joint_s1': dict(
+      results['far']['greedy@joint_s1'], diverged=1)})}
+  rep = paper_figures.report(flagged, seeds=(0, 1))
+  assert rep['far']['diverged'] == {'greedy@joint_s1': 1}
+  assert 'for greedy@joint_s1 on 1 of the tasks' in paper_figures.markdown(rep)
 
 
 def test_suites_are_seeded_and_shaped(eval_config):
