@@ -47,8 +47,8 @@ def physics(world: world_lib.PokeWorld) -> dict:
   (states, step) of `world`, jitted programs over a batch of episodes, built once per
   world: `first` and `step` hold the `frame` rendered and the target's `pos` and `quat`;
   `first` also the `goal_rgb` image and the settled `goal_pos` and `goal_quat`; `step`
-  also `diverged` [B], the episodes whose poke gave a non-finite state (kept as they were). The
-  physics runs as the world's batch functions (`place_batch`, `poke_batch`), not as a
+  also `diverged` [B], the episodes whose poke gave a non-finite state (kept as they
+  were). The physics runs as the world's batch functions (`place_batch`, `poke_batch`), not as a
   `vmap` of its per-world ones, whose batched while loops take twice as long to trace."""
   if id(world) not in _PHYSICS:
     def observe(states, target):
@@ -113,13 +113,12 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   images [B, max_pokes + 1, H, W, 3] (before each step, then the final image), actions
   [B, max_pokes, 4], executed [B, max_pokes], num_pokes [B], `diverged` [B] (an episode
   whose poke's physics diverged: that poke is undone, not counted as executed, and the
-  episode ends), the location bins each step's
-  planner was told to skip (`missed` [B, max_pokes, L]; all False unless a model planner
-  runs under `eval.retry_missed`), the target's poses at the
-  start (`start_pos`, `start_quat`), the end (`final_*`) and the goal (`goal_*`), the
-  goal images and the tasks' poke budgets, and the target's positions [B, max_pokes + 1, 3]
-  before each step and at the end. Steps after every episode has ended repeat
-  the final image with no poke executed. `seed` draws the planners' keys (one per
+  episode ends), the location bins each step's planner was told to skip (`missed`
+  [B, max_pokes, L]; all False unless a model planner runs under `eval.retry_missed`),
+  the target's poses at the start (`start_pos`, `start_quat`), the end (`final_*`) and
+  the goal (`goal_*`), the goal images and the tasks' poke budgets, and the target's
+  positions [B, max_pokes + 1, 3] before each step and at the end. Steps after every
+  episode has ended repeat the final image with no poke executed. `seed` draws the planners' keys (one per
   episode and step)."""
   max_pokes = config.eval.max_pokes
   fns = physics(world)
