@@ -91,6 +91,27 @@ for part in "$@"; do
         "$(nvidia-smi --query-gpu=utilization.gpu,memory.used --format=csv,noheader)" \
         "$(du -sm /tmp/gpu$pairs 2>/dev/null | cut -f1) MB data"; done >> "$out/monitor.txt") &
       monitor=$!
+      # With $WARM set, one more process compiles the evaluation's programs into the
+      # persistent cache from the start, beside the generate and the training: it trains a
+      # run of $variant for one step on 4,096 pairs of its own (/tmp/warm_$variant) and
+      # evaluates it on every suite of $EVALUATE (the programs take the parameters as
+      # arguments, so they are the runs' programs), so that the evaluation below finds
+      # them compiled.
+      warm=
+      if [ -n "${WARM:-}" ] && [ -n "${EVALUATE-near}" ] && [ ! -f /tmp/warm_$variant.done ]; then
+        (XLA_PYTHON_CLIENT_MEM_FRACTION=0.05 python3 -m poke_jax.experiments.train \
+           --workdir /tmp/warm_$variant --config=poke_jax/configs/default.py:$variant \
+           --config.data.backend=mujoco --config.data.num_pokes=4096 --config.train.num_steps=1 --config.train.eval_batch_size=64 \
+           --config.eval.after_training.num_episodes=0 \
+           ${GENERATE_FLAGS:-} > "$out/poker_warm_train.log" 2>&1 \
+         && XLA_PYTHON_CLIENT_MEM_FRACTION=0.1 python3 -m poke_jax.experiments.evaluate \
+           --workdir /tmp/warm_$variant --out /tmp/warm_eval --config=poke_jax/configs/default.py:$variant \
+           --config.eval.checkpoint=latest --config.eval.suites="$(echo ${EVALUATE-near,far,single} | tr / ,)" \
+           --config.eval.num_episodes=${EPISODES:-64} --config.eval.planners="greedy${baselines:+,$baselines}" \
+           > "$out/poker_warm_eval.log" 2>&1 && touch /tmp/warm_$variant.done
+         echo "warm-up evaluation exit $?: $((SECONDS - start)) s after the part began" >> "$out/poker_times.txt") &
+        warm=$!
+      fi
       # $GENERATE_FLAGS: more config flags for the generate (e.g. --config.data.no_poke_distance=0.015).
       # A generate that has not finished in $GENERATE_LIMIT s (default 420) prints every
       # thread's stack (faulthandler on SIGABRT) into $out/generate.log and ends the part.
@@ -98,7 +119,7 @@ for part in "$@"; do
       # holds its $GENERATE_FLAGS; one of other flags ends the part).
       if [ -f /tmp/gpu$pairs.done ] && [ "$(cat /tmp/gpu$pairs.done)" != "${GENERATE_FLAGS:-}" ]; then
         echo "/tmp/gpu$pairs holds a dataset of GENERATE_FLAGS='$(cat /tmp/gpu$pairs.done)'" | tee -a "$out/poker_times.txt"
-        kill $monitor; continue
+        kill $monitor ${warm:-}; continue
       fi
       if [ ! -f /tmp/gpu$pairs.done ]; then
         PYTHONFAULTHANDLER=1 timeout -s ABRT ${GENERATE_LIMIT:-420} python3 -u -m poke_jax.experiments.generate \
@@ -107,7 +128,7 @@ for part in "$@"; do
         status=$?
         tr '\r' '\n' < /tmp/generate.log | filter | tail -3
         echo "generate $pairs pairs (mujoco backend): $((SECONDS - start)) s, exit $status" | tee -a "$out/poker_times.txt"
-        [ $status = 0 ] || { cp /tmp/generate.log "$out/"; kill $monitor; continue; }
+        [ $status = 0 ] || { cp /tmp/generate.log "$out/"; kill $monitor ${warm:-}; continue; }
         echo -n "${GENERATE_FLAGS:-}" > /tmp/gpu$pairs.done
       fi
       # The runs of one seed train in one process; the seeds train at once on the one GPU
@@ -120,27 +141,11 @@ for part in "$@"; do
       # The runs' workdirs (sweep.py names them NAME_sSEED), comma-separated.
       dirs=$(for spec in ${POKER:-joint}; do for s in $seeds; do
         echo -n "$runs/${spec%%:*}_s$s,"; done; done | tr ',' '\n' | grep . | paste -sd,)
-      warm=
       if [ "$(cat $runs.trained 2>/dev/null)" != "$trained" ]; then
         for s in $seeds; do
           XLA_PYTHON_CLIENT_MEM_FRACTION=$share python3 experiments/sweep.py --variant $variant \
             --data_dir /tmp/gpu$pairs/data --out $runs --seeds $s ${POKER:-joint} > "$out/poker_train_s$s.log" 2>&1 &
         done
-        # With $WARM set, one more process compiles the evaluation's programs into the
-        # persistent cache while the seeds train: it evaluates the first run's first
-        # checkpoint on every suite of $EVALUATE (the programs take the parameters as
-        # arguments), so that the evaluation below finds them compiled.
-        if [ -n "${WARM:-}" ] && [ -n "${EVALUATE-near}" ]; then
-          first=${dirs%%,*}
-          (for i in $(seq 300); do ls $first/checkpoints 2>/dev/null | grep -q '^[0-9]*$' && break; sleep 2; done
-           XLA_PYTHON_CLIENT_MEM_FRACTION=0.1 python3 -m poke_jax.experiments.evaluate --workdir $first \
-             --out /tmp/warm_eval --config=poke_jax/configs/default.py:$variant \
-             --config.eval.checkpoint=latest --config.eval.suites="$(echo ${EVALUATE-near,far,single} | tr / ,)" \
-             --config.eval.num_episodes=${EPISODES:-64} --config.eval.planners="greedy${baselines:+,$baselines}" \
-             > "$out/poker_warm_eval.log" 2>&1
-           echo "warm-up evaluation exit $?: $((SECONDS - start)) s after training began" >> "$out/poker_times.txt") &
-          warm=$!
-        fi
         ok=1
         for job in $(jobs -p | grep -v -E "^($monitor|${warm:-none})$"); do wait $job || ok=0; done
         [ $ok = 1 ] || { [ -n "$warm" ] && kill $warm; warm=; }
