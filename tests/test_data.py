@@ -1,5 +1,6 @@
 """Poke data synthesis: sampler, labels, backend agreement, the TFDS dataset, bad input."""
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -119,6 +120,38 @@ def test_c_engine_reset_matches_mjx_layout(world, fns):
   mask = c_state.object_mask
   diff = physics.object_pose(c_state)[0] - np.asarray(fns['pose'](mjx_state)[0])
   assert np.abs(diff[mask]).max() < 2e-3
+
+
+def test_a_diverged_poke_becomes_a_step_without_a_poke(tmp_path, monkeypatch):
+  """The C engine leaves a diverged world diverged (MuJoCo's automatic reset to the model's
+  initial positions is off), and the collector undoes that world's poke: its step becomes
+  one that executes no poke, labelled no-poke, while the other world's poke stands and the
+  episode goes on. World 0's first object flies at 1e30 m/s into its first poke, which
+  overflows its physics (MuJoCo logs its warning to MUJOCO_LOG.TXT, here in tmp_path)."""
+  monkeypatch.chdir(tmp_path)
+  config = default.get_config('tiny')
+  config.data.no_poke_fraction = 0.0
+  collector = collect.Collector(config, 0, 'mujoco')
+  real_poke, calls = collector.backend.poke, []
+  def flinging_poke(state, actions, skip):
+    if not calls:
+      qvel = state.qvel.copy()
+      qvel[0, collector.world.dof_adr[int(np.argmax(state.object_mask[0]))]] = 1e30
+      state = dataclasses.replace(state, qvel=qvel)
+    calls.append(state)
+    return real_poke(state, actions, skip)
+  collector.backend.poke = flinging_poke
+  examples = {(int(ex['episode_id']), int(ex['step'])): ex
+              for ex in collector.episodes(np.array([0, 1]))}
+  assert collector.diverged == 1
+  flung, other = examples[0, 0], examples[1, 0]
+  assert not flung['executed'] and flung['no_poke']
+  assert flung['length_bin'] == labels.Bins.from_config(config).no_poke
+  m = flung['object_mask']
+  shift = np.linalg.norm(flung['object_pos_after'] - flung['object_pos_before'], axis=-1)[m]
+  assert np.isfinite(shift).all() and shift.max() < config.data.no_poke_distance
+  assert other['executed'] and examples[0, 1]['executed']
+  assert all(np.isfinite(ex['object_pos_after']).all() for ex in examples.values())
 
 
 def test_dataset_loads_with_all_features(tiny_dataset):

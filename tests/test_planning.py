@@ -342,7 +342,10 @@ def test_a_poke_whose_physics_diverges_is_undone(evaluation, eval_config):
       states, jax.random.split(jax.random.key(0), 2), tasks.target)
   after, step = fns['advance'](flung, pokes, jnp.zeros(2, bool), tasks.target)
   assert np.asarray(step['diverged']).tolist() == [True, False]
-  assert np.asarray(episodes.finite(after)).tolist() == [True, True]
+  # The kept state holds no NaN; its 1e30 m/s lies beyond MuJoCo's bound, as `finite` says.
+  assert np.isfinite(np.asarray(after.data.qpos)).all()
+  assert np.isfinite(np.asarray(after.data.qvel)).all()
+  assert np.asarray(episodes.finite(flung)).tolist() == [False, True]
   np.testing.assert_array_equal(after.data.qpos[0], flung.data.qpos[0])
   np.testing.assert_array_equal(after.data.qvel[0], flung.data.qvel[0])
   assert np.abs(np.asarray(after.data.qpos[1] - states.data.qpos[1])).max() > 0

@@ -17,6 +17,10 @@ settled (or, where an object lies knocked over or the settled scene strays that 
 very same image twice); and executed pokes that moved no object that far (the finger
 missed or barely touched), whose images show no poke-sized change either.
 
+A poke whose physics diverges (a non-finite or runaway state, `world.sound`: rare, an
+object flung and then met by the finger) is undone: that step becomes one that executes no
+poke, with the pair of the unpoked scene that such steps show.
+
 Backends: `mjx` (MJX under jit(vmap), for GPUs; the batch of worlds is sharded over all
 local devices) and `mujoco` (the C engine through `CpuPhysics`, for CPUs); both render
 with the same JAX renderer. Randomness is derived from (seed, episode id, step) alone, so
@@ -98,7 +102,7 @@ class _MjxBackend:
 
   def __init__(self, world):
     self.world = world
-    self.fns = batched.jitted(world)
+    self.fns = dict(batched.jitted(world), sound=jax.jit(world_lib.sound))
     devices = np.asarray(mjx_devices(world.impl))
     self.sharding = NamedSharding(Mesh(devices, ('worlds',)), P('worlds'))
     self.batch_multiple = devices.size
@@ -121,6 +125,9 @@ class _MjxBackend:
 
   def qpos(self, state):
     return state.data.qpos
+
+  def sound(self, state):
+    return np.asarray(self.fns['sound'](state.data.qpos, state.data.qvel))
 
   def pose(self, state):
     return tuple(np.asarray(x) for x in self.fns['pose'](state))
@@ -175,6 +182,9 @@ class _CpuBackend:
   def qpos(self, state):
     return state.qpos
 
+  def sound(self, state):
+    return np.asarray(world_lib.sound(state.qpos, state.qvel))
+
   def pose(self, state):
     return self.physics.object_pose(state)
 
@@ -219,6 +229,7 @@ class Collector:
     self._sample = jax.jit(sample)
     self._jitter = jax.jit(jax.vmap(lambda qpos, key: world.jittered_layout(
         qpos, key, d.no_poke_distance, d.no_poke_turn)))
+    self.diverged = 0   # Pokes undone because their physics diverged, over all batches.
 
   def _compact(self, mask, pos, quat):
     """Present objects first, padded to num_objects: ids, mask, positions, quaternions."""
@@ -252,6 +263,13 @@ class Collector:
       poke = jax.device_get(self._sample(frame, keys[:, 0]))
       skip = np.asarray(jax.vmap(jax.random.uniform)(keys[:, 1])) < cfg.data.no_poke_fraction
       new = self.backend.poke(state, jnp.asarray(poke['action']), skip)
+      # A poke whose physics diverged (`world.sound`; rare: an object flung, then met by the
+      # finger) is undone, and its step becomes one that executes no poke.
+      diverged = ~skip & ~self.backend.sound(new)
+      if diverged.any():
+        new = self.backend.select(diverged, state, new)
+        skip = skip | diverged
+        self.diverged += int(diverged[:real].sum())
       unchanged = skip.copy()      # Pairs that show the very same scene twice.
       xy, yaw, upright = jax.device_get(self._jitter(self.backend.qpos(state), keys[:, 2]))
       want = skip & upright & (tolerance > 0)

@@ -124,6 +124,7 @@ class Stats:
   def __init__(self, moved_threshold: float):
     self.threshold = moved_threshold
     self.pokes = self.moved = self.no_poke = 0
+    self.diverged = 0   # Pokes undone because their physics diverged (`Collector.diverged`).
     self.translation = self.rotation = 0.0
 
   def add(self, ex):
@@ -146,7 +147,9 @@ class Stats:
             f'{total / max(seconds, 1e-9):.1f} pairs/s; {100 * self.moved / n:.1f}% of pokes moved '
             f'an object > {100 * self.threshold:g} cm; per poke, most-moved object: mean '
             f'translation {100 * self.translation / n:.2f} cm, mean rotation '
-            f'{np.degrees(self.rotation / n):.1f} deg')
+            f'{np.degrees(self.rotation / n):.1f} deg'
+            + (f'; {self.diverged} pokes whose physics diverged undone (pairs without a poke)'
+               if self.diverged else ''))
 
 
 class PokeDataset(tfds.core.GeneratorBasedBuilder):
@@ -216,6 +219,7 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
           self.stats.add(ex)
           bar.update()
           yield split_of[int(ex['episode_id'])], f'{ex["episode_id"]}_{ex["step"]}', ex
+    self.stats.diverged = sum(c.diverged for c in self._collectors.values())
     bar.close()
 
 

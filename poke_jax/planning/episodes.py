@@ -38,8 +38,9 @@ _missed_after = jax.jit(planners_lib.missed_after)
 
 
 def finite(states: world_lib.State) -> jax.Array:
-  """Per world of a batch [B]: whether its physics state (qpos and qvel) is finite."""
-  return (jnp.isfinite(states.data.qpos).all(-1) & jnp.isfinite(states.data.qvel).all(-1))
+  """Per world of a batch [B]: whether its physics state is sound (`world.sound`: qpos and
+  qvel finite and within MuJoCo's bound)."""
+  return world_lib.sound(states.data.qpos, states.data.qvel)
 
 
 def physics(world: world_lib.PokeWorld) -> dict:

@@ -5,11 +5,15 @@ MjModel, same scene layouts from `PokeWorld.sample_scene`, same finger schedule,
 pinning of the finger and parked objects, same rest test and step caps), but steps with
 `mujoco.rollout` over a pool of MjData, one per thread. On a 2-core CPU this is far faster
 than MJX, which pays for its batching with dense, broad-phase-free collision work. States
-are numpy arrays on the host; `geom_poses` gives what the JAX renderer needs.
+are numpy arrays on the host; `geom_poses` gives what the JAX renderer needs. It steps a
+copy of the model with MuJoCo's automatic reset of a diverged world turned off: a world
+whose physics diverges keeps its non-finite or runaway state, for `world.sound` to find
+(as on MJX), instead of jumping to the model's initial positions unnoticed.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 
@@ -42,7 +46,8 @@ class CpuPhysics:
                        f'runs on MJX (data.backend=mjx)')
     self.world = world
     self.config = world.config
-    m = self.model = world.mj_model
+    m = self.model = copy.deepcopy(world.mj_model)
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
     self.num_threads = num_threads or os.cpu_count() or 1
     self._datas = [mujoco.MjData(m) for _ in range(self.num_threads)]
     self._scratch = mujoco.MjData(m)

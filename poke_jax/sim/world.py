@@ -70,6 +70,23 @@ def centre_of_mass(origin, quat, offset, xp=np):
   return origin + offset + w * t + xp.cross(v, t)
 
 
+# MuJoCo's bound on a sound position or velocity (mjMAXVAL): its own checks call a state
+# beyond it, or non-finite, diverged.
+MAX_VALUE = 1e10
+
+
+def sound(qpos, qvel):
+  """Per world of a batch [...]: whether its physics state (qpos [..., nq], qvel [..., nv])
+  is finite and within MuJoCo's bound `MAX_VALUE`, the test MuJoCo's C engine applies
+  before it resets a diverged world. MJX's single-precision step can turn a violent state
+  (an object flung off the table and met by the descending finger) non-finite; the C engine
+  runs without its automatic reset (`CpuPhysics`), so that both backends leave a diverged
+  world for this test to find. numpy states give numpy."""
+  xp = np if isinstance(qpos, np.ndarray) else jnp
+  ok = lambda x: (xp.isfinite(x) & (xp.abs(x) <= MAX_VALUE)).all(-1)
+  return ok(qpos) & ok(qvel)
+
+
 def where(cond, a, b, whole=None):
   """`a` where `cond` holds, else `b`, leaf by leaf of two pytrees of one structure: the one
   way finished worlds are frozen while others go on. `cond`'s dims lead every leaf's (a
