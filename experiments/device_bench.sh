@@ -89,7 +89,11 @@ for part in "$@"; do
       start=$SECONDS
       (while sleep 30; do echo "$(date +%T) $(uptime | sed 's/.*load/load/')" \
         "$(nvidia-smi --query-gpu=utilization.gpu,memory.used --format=csv,noheader)" \
-        "$(du -sm /tmp/gpu$pairs 2>/dev/null | cut -f1) MB data"; done >> "$out/monitor.txt") &
+        "$(du -sm /tmp/gpu$pairs 2>/dev/null | cut -f1) MB data"
+        # The runs' learning curves so far, in case the call is cut short.
+        (cd /tmp && ls poker$pairs/*/metrics.jsonl > /dev/null 2>&1 \
+          && tar czf "$out/poker_curves_sofar.tar.gz" poker$pairs/*/metrics.jsonl)
+      done >> "$out/monitor.txt") &
       monitor=$!
       # With $WARM set, one more process compiles the evaluation's programs into the
       # persistent cache from the start, beside the generate and the training: it trains a
