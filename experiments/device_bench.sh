@@ -81,8 +81,10 @@ for part in "$@"; do
       # suite, beside the $BASELINES (default blob,random). The whole log in
       # $OUT/poker.log as it runs, training JSON lines in $OUT/poker.jsonl, each stage's wall
       # seconds in $OUT/poker_times.txt, the runs' metrics.jsonl and best.json in
-      # $OUT/poker_runs.tar.gz, the evaluation in $OUT/poker_eval_GROUP.json and its paired
-      # comparisons with blob in $OUT/poker_paired.txt.
+      # $OUT/poker_runs.tar.gz (their curves so far, every 30 s, in
+      # $OUT/poker_curves_sofar.tar.gz), the evaluation in $OUT/poker_eval_GROUP.json and its
+      # paired comparisons with blob in $OUT/poker_paired.txt; with $WARM set, the warm-up's
+      # logs (below) in $OUT/poker_warm_{train,eval}.log.
       out=${OUT:-/tmp}; pairs=${PAIRS:-100000}; variant=${VARIANT:-gpu}; runs=/tmp/poker$pairs
       baselines=${BASELINES-blob,random}
       export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
@@ -92,30 +94,43 @@ for part in "$@"; do
         "$(du -sm /tmp/gpu$pairs 2>/dev/null | cut -f1) MB data"
         # The runs' learning curves so far, in case the call is cut short.
         (cd /tmp && ls poker$pairs/*/metrics.jsonl > /dev/null 2>&1 \
-          && tar czf "$out/poker_curves_sofar.tar.gz" poker$pairs/*/metrics.jsonl)
+          && tar czf "$out/.curves.tmp" poker$pairs/*/metrics.jsonl 2> /dev/null \
+          && mv "$out/.curves.tmp" "$out/poker_curves_sofar.tar.gz")
       done >> "$out/monitor.txt") &
       monitor=$!
       # With $WARM set, one more process compiles the evaluation's programs into the
       # persistent cache from the start, beside the generate and the training: it trains a
-      # run of $variant for one step on 4,096 pairs of its own (/tmp/warm_$variant) and
+      # run of $variant with the overrides of $POKER's first entry for one step on 4,096
+      # pairs of its own (/tmp/warm_$variant; its generate on 2 of the host's threads) and
       # evaluates it on every suite of $EVALUATE (the programs take the parameters as
-      # arguments, so they are the runs' programs), so that the evaluation below finds
-      # them compiled.
+      # arguments, so they are the runs' programs where the runs share that entry's model),
+      # so that the evaluation below finds them compiled. /tmp/warm_$variant.done holds the
+      # settings it compiled for; the warm-up runs again for others.
+      first_spec=${POKER:-joint}; first_spec=${first_spec%% *}
+      warm_flags=$([ "$first_spec" != "${first_spec#*:}" ] && echo "${first_spec#*:}" | tr , '\n' | sed 's/^/--config./')
+      warm_key="$first_spec ${EVALUATE-near,far,single} ${EPISODES:-64} $baselines ${GENERATE_FLAGS:-}"
       warm=
-      if [ -n "${WARM:-}" ] && [ -n "${EVALUATE-near}" ] && [ ! -f /tmp/warm_$variant.done ]; then
+      if [ -n "${WARM:-}" ] && [ -n "${EVALUATE-near}" ] \
+          && [ "$(cat /tmp/warm_$variant.done 2>/dev/null)" != "$warm_key" ]; then
+        rm -rf /tmp/warm_$variant
         (XLA_PYTHON_CLIENT_MEM_FRACTION=0.05 python3 -m poke_jax.experiments.train \
-           --workdir /tmp/warm_$variant --config=poke_jax/configs/default.py:$variant \
-           --config.data.backend=mujoco --config.data.num_pokes=4096 --config.train.num_steps=1 --config.train.eval_batch_size=64 \
+           --workdir /tmp/warm_$variant --config=poke_jax/configs/default.py:$variant $warm_flags \
+           --config.data.backend=mujoco --config.data.num_pokes=4096 --config.data.num_threads=2 \
+           --config.train.num_steps=1 --config.train.eval_batch_size=64 \
            --config.eval.after_training.num_episodes=0 \
            ${GENERATE_FLAGS:-} > "$out/poker_warm_train.log" 2>&1 \
-         && XLA_PYTHON_CLIENT_MEM_FRACTION=0.1 python3 -m poke_jax.experiments.evaluate \
+           || { echo "warm-up training failed: $((SECONDS - start)) s after the part began"; exit 1; }
+         XLA_PYTHON_CLIENT_MEM_FRACTION=0.1 python3 -m poke_jax.experiments.evaluate \
            --workdir /tmp/warm_$variant --out /tmp/warm_eval --config=poke_jax/configs/default.py:$variant \
            --config.eval.checkpoint=latest --config.eval.suites="$(echo ${EVALUATE-near,far,single} | tr / ,)" \
            --config.eval.num_episodes=${EPISODES:-64} --config.eval.planners="greedy${baselines:+,$baselines}" \
-           > "$out/poker_warm_eval.log" 2>&1 && touch /tmp/warm_$variant.done
-         echo "warm-up evaluation exit $?: $((SECONDS - start)) s after the part began" >> "$out/poker_times.txt") &
+           > "$out/poker_warm_eval.log" 2>&1 && echo -n "$warm_key" > /tmp/warm_$variant.done
+         echo "warm-up evaluation exit $?: $((SECONDS - start)) s after the part began") \
+          >> "$out/poker_times.txt" &
         warm=$!
       fi
+      # Ends the warm-up, its Python process with it.
+      stop_warm() { [ -n "$warm" ] && { pkill -P $warm; kill $warm; } 2> /dev/null; warm=; }
       # $GENERATE_FLAGS: more config flags for the generate (e.g. --config.data.no_poke_distance=0.015).
       # A generate that has not finished in $GENERATE_LIMIT s (default 420) prints every
       # thread's stack (faulthandler on SIGABRT) into $out/generate.log and ends the part.
@@ -123,7 +138,7 @@ for part in "$@"; do
       # holds its $GENERATE_FLAGS; one of other flags ends the part).
       if [ -f /tmp/gpu$pairs.done ] && [ "$(cat /tmp/gpu$pairs.done)" != "${GENERATE_FLAGS:-}" ]; then
         echo "/tmp/gpu$pairs holds a dataset of GENERATE_FLAGS='$(cat /tmp/gpu$pairs.done)'" | tee -a "$out/poker_times.txt"
-        kill $monitor ${warm:-}; continue
+        kill $monitor; stop_warm; continue
       fi
       if [ ! -f /tmp/gpu$pairs.done ]; then
         PYTHONFAULTHANDLER=1 timeout -s ABRT ${GENERATE_LIMIT:-420} python3 -u -m poke_jax.experiments.generate \
@@ -132,7 +147,7 @@ for part in "$@"; do
         status=$?
         tr '\r' '\n' < /tmp/generate.log | filter | tail -3
         echo "generate $pairs pairs (mujoco backend): $((SECONDS - start)) s, exit $status" | tee -a "$out/poker_times.txt"
-        [ $status = 0 ] || { cp /tmp/generate.log "$out/"; kill $monitor ${warm:-}; continue; }
+        [ $status = 0 ] || { cp /tmp/generate.log "$out/"; kill $monitor; stop_warm; continue; }
         echo -n "${GENERATE_FLAGS:-}" > /tmp/gpu$pairs.done
       fi
       # The runs of one seed train in one process; the seeds train at once on the one GPU
@@ -152,7 +167,7 @@ for part in "$@"; do
         done
         ok=1
         for job in $(jobs -p | grep -v -E "^($monitor|${warm:-none})$"); do wait $job || ok=0; done
-        [ $ok = 1 ] || { [ -n "$warm" ] && kill $warm; warm=; }
+        [ $ok = 1 ] || stop_warm
         for s in $seeds; do
           filter < "$out/poker_train_s$s.log" >> "$out/poker.log"
           grep '^{' "$out/poker_train_s$s.log" | tee -a "$out/poker.jsonl"
@@ -165,7 +180,9 @@ for part in "$@"; do
       # $EVALUATE: groups of suites separated by '/', each evaluated in its own process
       # (compiled programs shared through the persistent cache), so that a call cut short
       # keeps the groups that finished: poker_eval_GROUP.json, GROUP its suites joined by _.
-      [ -n "$warm" ] && { wait $warm; filter < "$out/poker_warm_eval.log" | tail -5 >> "$out/poker.log"; }
+      [ -n "$warm" ] && { wait $warm; for log in train eval; do
+        [ -f "$out/poker_warm_$log.log" ] && filter < "$out/poker_warm_$log.log" | tail -5 >> "$out/poker.log"
+      done; }
       for group in $(echo "${EVALUATE-near,far,single}" | tr / " "); do
         start=$SECONDS; tag=$(echo $group | tr , _)
         python3 -m poke_jax.experiments.evaluate --workdirs "$dirs" --out $runs/eval_$tag \

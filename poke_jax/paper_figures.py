@@ -129,7 +129,7 @@ def markdown(rep: dict, header: Sequence[str] = ()) -> str:
                      f'{c["ci"][1]:.3f}] | {c["verdict"]} |')
     if r.get('diverged'):
       runs = ', '.join(f'{k} on {n}' for k, n in r['diverged'].items())
-      lines += ['', f'The physics diverged (a non-finite state; the poke undone and its '
+      lines += ['', f'The physics diverged (a non-finite or runaway state; the poke undone and its '
                     f'episode ended there) for {runs} of the tasks.']
   return '\n'.join(lines) + '\n'
 

@@ -164,7 +164,7 @@ def test_a_full_disk_leaves_no_partial_dataset(tmp_path, monkeypatch):
     config.data.backend = 'mujoco'
 
   def fill_disk(self, *args, **kwargs):
-    (tmp_path / dataset.NAME / 'incomplete.X_1.2.0').mkdir(parents=True)
+    (tmp_path / dataset.NAME / f'incomplete.X_{dataset.PokeDataset.VERSION}').mkdir(parents=True)
     raise RuntimeError('array_record writer: No space left on device')
 
   monkeypatch.setattr(dataset.PokeDataset, 'download_and_prepare', fill_disk)

@@ -155,11 +155,14 @@ class Stats:
 class PokeDataset(tfds.core.GeneratorBasedBuilder):
   """Random pokes: (image_before, image_after, poke) with labels and ground truth."""
 
-  VERSION = tfds.core.Version('1.2.0')
+  VERSION = tfds.core.Version('1.3.0')
   RELEASE_NOTES = {'1.0.0': 'First release.',
                    '1.1.0': 'Images stored as raw bytes (were int64 lists).',
                    '1.2.0': "'no_poke' labels pairs in which no object moved "
-                            "data.no_poke_distance; 'executed' says whether a poke ran."}
+                            "data.no_poke_distance; 'executed' says whether a poke ran.",
+                   '1.3.0': 'A poke whose physics diverged is undone (a step without a poke); '
+                            "the C engine no longer resets a diverged world to the model's "
+                            'initial positions.'}
 
   def __init__(self, poke_config: ml_collections.ConfigDict | None = None, **kwargs):
     """`poke_config` None (as from `tfds.data_source`) reads it from the built dataset."""

@@ -10,7 +10,8 @@ over the batch's episodes and compiled once per world and batch size:
            (`planners.missed_after`);
   advance: the poke of every episode that goes on (a stopped episode keeps its state,
            `world.select`), the next image and the target's pose. A poke whose physics
-           diverges (a non-finite state: MJX's single-precision solver can blow up on a
+           diverges (`world.sound`: a non-finite state, or one beyond MuJoCo's bound of 1e10:
+           MJX's single-precision solver can blow up on a
            violent contact, such as an object flung off the table and then met by the
            descending finger) is undone and ends its episode, marked `diverged`.
 The blob baseline plans on the host (OpenCV) between the same begin and advance, so the
@@ -48,8 +49,8 @@ def physics(world: world_lib.PokeWorld) -> dict:
   (states, step) of `world`, jitted programs over a batch of episodes, built once per
   world: `first` and `step` hold the `frame` rendered and the target's `pos` and `quat`;
   `first` also the `goal_rgb` image and the settled `goal_pos` and `goal_quat`; `step`
-  also `diverged` [B], the episodes whose poke gave a non-finite state (kept as they
-  were). The physics runs as the world's batch functions (`place_batch`, `poke_batch`), not as a
+  also `diverged` [B], the episodes whose poke gave an unsound state (`world.sound`; kept
+  as they were). The physics runs as the world's batch functions (`place_batch`, `poke_batch`), not as a
   `vmap` of its per-world ones, whose batched while loops take twice as long to trace."""
   if id(world) not in _PHYSICS:
     def observe(states, target):

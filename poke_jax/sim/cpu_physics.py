@@ -1,7 +1,7 @@
 """The same poking world on MuJoCo's C engine, multithreaded, for data generation on CPUs.
 
-`CpuPhysics` runs `place`, `reset` and `poke` exactly as `PokeWorld` does (same compiled
-MjModel, same scene layouts from `PokeWorld.sample_scene`, same finger schedule, same
+`CpuPhysics` runs `place`, `reset` and `poke` exactly as `PokeWorld` does (a copy of its
+compiled MjModel, same scene layouts from `PokeWorld.sample_scene`, same finger schedule, same
 pinning of the finger and parked objects, same rest test and step caps), but steps with
 `mujoco.rollout` over a pool of MjData, one per thread. On a 2-core CPU this is far faster
 than MJX, which pays for its batching with dense, broad-phase-free collision work. States
