@@ -82,3 +82,26 @@ def test_write_benchmark_writes_every_pair():
   assert result.returncode == 0, result.stderr[-2000:]
   [line] = [l for l in result.stdout.splitlines() if l.startswith('image: 32x32')]
   assert 'pairs: 30,' in line and float(line.rsplit('pairs_per_s: ', 1)[1].replace(',', '')) > 0
+
+
+def _cache_settings(env):
+  """The compilation-cache folder and threshold that an entry point's `cli.run` sets up."""
+  code = ('import jax; from poke_jax.experiments import cli\n'
+          'cli.run(lambda argv: print(repr(jax.config.jax_compilation_cache_dir), '
+          'jax.config.jax_persistent_cache_min_compile_time_secs), argv=["x"])')
+  result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          cwd=ROOT, env=env, timeout=120)
+  assert result.returncode == 0, result.stderr[-2000:]
+  return result.stdout.split()
+
+
+def test_entry_points_keep_compiled_programs_in_a_cache(tmp_path):
+  """By default under ~/.cache/poke_jax/jax ($XDG_CACHE_HOME), every program; the
+  environment's JAX_COMPILATION_CACHE_DIR wins, and empty turns the cache off."""
+  env = {k: v for k, v in os.environ.items() if not k.startswith('JAX_')}
+  env['XDG_CACHE_HOME'] = str(tmp_path / 'xdg')
+  assert _cache_settings(env) == [repr(str(tmp_path / 'xdg' / 'poke_jax' / 'jax')), '0.0']
+  assert (tmp_path / 'xdg' / 'poke_jax' / 'jax').is_dir()
+  own = str(tmp_path / 'own')
+  assert _cache_settings(dict(env, JAX_COMPILATION_CACHE_DIR=own))[0] == repr(own)
+  assert _cache_settings(dict(env, JAX_COMPILATION_CACHE_DIR=''))[0] in ("''", 'None')

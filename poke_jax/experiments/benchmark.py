@@ -289,4 +289,4 @@ def main(argv):
 
 
 if __name__ == '__main__':
-  cli.run(main)
+  cli.run(main, compilation_cache=False)  # Its first calls time the compilation.

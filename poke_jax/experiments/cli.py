@@ -3,7 +3,10 @@
 `--config=poke_jax/configs/default.py:VARIANT` picks a config variant and
 `--config.sim.num_objects=2` overrides one field (a mistyped field is an error naming it);
 `--workdir` is where outputs go. `run(main)` turns the project's own errors (bad input)
-into one line on stderr and exit code 1 instead of a traceback.
+into one line on stderr and exit code 1 instead of a traceback, and keeps XLA's compiled
+programs between runs in JAX's persistent compilation cache (`compilation_cache_dir`), so
+that a second run of an entry point (another seed, an evaluation after training) skips
+most of its compilation.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import pathlib
 import sys
 from typing import Callable
 
+import jax
 from absl import app
 from absl import flags
 from absl import logging
@@ -56,6 +60,38 @@ def workdir(path: str | None) -> pathlib.Path:
   return p
 
 
+def compilation_cache_dir() -> str | None:
+  """Where the entry points keep compiled programs: $JAX_COMPILATION_CACHE_DIR where it
+  is set (JAX reads it itself; empty turns the cache off), else
+  ~/.cache/poke_jax/jax (under $XDG_CACHE_HOME where that is set); None where that
+  folder cannot be made."""
+  if 'JAX_COMPILATION_CACHE_DIR' in os.environ:
+    return os.environ['JAX_COMPILATION_CACHE_DIR'] or None
+  home = os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'), '.cache')
+  path = os.path.join(home, 'poke_jax', 'jax')
+  try:
+    os.makedirs(path, exist_ok=True)
+  except OSError:
+    return None
+  return path if os.access(path, os.W_OK | os.X_OK) else None
+
+
+def use_compilation_cache() -> None:
+  """Turns on JAX's persistent compilation cache at `compilation_cache_dir`, unless a
+  cache folder is already configured (a test's, or the caller's), for every program, not
+  only those that compile for over a second (JAX's default; unless
+  $JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS says otherwise): the data generation
+  compiles about 90 small ones, which cost 14 s of a 3,000-pair generate on 2 CPU cores
+  (experiments/results/compilation_cache_cpu.md)."""
+  if jax.config.jax_compilation_cache_dir:
+    return
+  path = compilation_cache_dir()
+  if path:
+    jax.config.update('jax_compilation_cache_dir', path)
+    if 'JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS' not in os.environ:
+      jax.config.update('jax_persistent_cache_min_compile_time_secs', 0.0)
+
+
 def _parse_flags(argv: list[str]) -> list[str]:
   """absl's flag parsing, with a bad flag or config override (a mistyped field, a value
   of the wrong type) answered by one line on stderr and exit code 1."""
@@ -70,11 +106,16 @@ def _parse_flags(argv: list[str]) -> list[str]:
     sys.exit(1)
 
 
-def run(main: Callable[[list[str]], None], argv: list[str] | None = None) -> None:
+def run(main: Callable[[list[str]], None], argv: list[str] | None = None,
+        compilation_cache: bool = True) -> None:
   """absl's app.run with the project's errors shown as `error: ...` and exit code 1;
-  `argv` (the program name first) replaces sys.argv."""
+  `argv` (the program name first) replaces sys.argv. `compilation_cache` False leaves
+  the persistent compilation cache as JAX configures it (the benchmark, whose first
+  calls time the compilation)."""
   def guarded(argv):
     logging.set_verbosity(logging.WARNING)  # Library INFO chatter (orbax, TFDS, JAX).
+    if compilation_cache:
+      use_compilation_cache()
     try:
       main(argv)
     except (UserError, *USER_ERRORS) as e:
