@@ -13,6 +13,7 @@ import pytest
 
 from conftest import BATCH, ROOT
 from conftest import run_entry_point
+from poke_jax import prefetch
 from poke_jax.configs import default
 from poke_jax.data import collect
 from poke_jax.data import dataset
@@ -347,3 +348,31 @@ def test_mjx_generation_sharded_over_four_devices_matches_one(tmp_path):
         np.testing.assert_allclose(a['object_pos_before'], b['object_pos_before'], atol=1e-3)
       same_location.append(a['location_bin'] == b['location_bin'])
   assert np.mean(same_location) >= 0.75
+
+
+def test_background_iterator_keeps_order_raises_and_stops():
+  """`prefetch.Background` (the generator's simulation thread, the trainer's batches):
+  items in order, the producer's exception raised where it occurred, `close` ending an
+  endless producer."""
+  assert list(prefetch.Background(iter(range(50)), depth=3)) == list(range(50))
+
+  def failing():
+    yield 1
+    raise RuntimeError('simulation failed')
+  items = prefetch.Background(failing())
+  assert next(items) == 1
+  with pytest.raises(RuntimeError, match='simulation failed'):
+    next(items)
+
+  made = []
+  def endless():
+    while True:
+      made.append(len(made))
+      yield made[-1]
+  items = prefetch.Background(endless(), depth=2)
+  assert [next(items) for _ in range(5)] == list(range(5))
+  items.close()
+  items._thread.join(timeout=10)
+  assert not items._thread.is_alive() and len(made) <= 5 + 3
+  with pytest.raises(ValueError, match='depth 0'):
+    prefetch.Background(iter(()), depth=0)

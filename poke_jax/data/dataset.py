@@ -25,6 +25,7 @@ import tensorflow_datasets as tfds
 import tqdm
 
 from poke_jax import locks
+from poke_jax import prefetch
 from poke_jax.data import collect
 from poke_jax.data import tfds_compat
 from poke_jax.sim import mjx_impl
@@ -203,10 +204,24 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
     yield from pending
 
   def _simulate(self, splits):
+    """(split, key, example) of every split's examples, in a fixed order. The batches are
+    simulated and rendered in a background thread one batch ahead of the writer, which
+    serializes the last one meanwhile (`prefetch.Background`)."""
+    split_of = {int(e): name for name, ids in splits.items() for e in ids}
+    batches = prefetch.Background(self._simulated_batches(np.fromiter(split_of, np.int64)))
+    try:
+      for batch in batches:
+        for ex in batch:
+          yield split_of[int(ex['episode_id'])], f'{ex["episode_id"]}_{ex["step"]}', ex
+    finally:
+      batches.close()
+
+  def _simulated_batches(self, episode_ids: np.ndarray):
+    """The examples of `episode_ids`, a list per batch: pool by pool, in batches of one
+    size per pool (so each jitted function compiles once per pool)."""
     cfg = self._poke_config
     pools = world_lib.num_pools(cfg.sim)
-    split_of = {int(e): name for name, ids in splits.items() for e in ids}
-    episode_ids = np.sort(np.fromiter(split_of, np.int64))
+    episode_ids = np.sort(episode_ids)
     bar = tqdm.tqdm(total=len(episode_ids) * cfg.data.pokes_per_episode,
                     desc=f'simulating ({self._backend})', unit='pair')
     for pool in range(pools):
@@ -218,10 +233,11 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
       collector = self._collectors[pool]
       size = math.ceil(len(ids) / math.ceil(len(ids) / cfg.data.batch_size))
       for start in range(0, len(ids), size):
-        for ex in collector.episodes(ids[start:start + size], pad_to=size):
+        batch = list(collector.episodes(ids[start:start + size], pad_to=size))
+        for ex in batch:
           self.stats.add(ex)
-          bar.update()
-          yield split_of[int(ex['episode_id'])], f'{ex["episode_id"]}_{ex["step"]}', ex
+        bar.update(len(batch))
+        yield batch
     self.stats.diverged = sum(c.diverged for c in self._collectors.values())
     bar.close()
 

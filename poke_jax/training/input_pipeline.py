@@ -14,12 +14,12 @@ a resumed run reads exactly what an uninterrupted one would. Two modes
 from __future__ import annotations
 
 import functools
-import queue
-import threading
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from poke_jax import prefetch as prefetch_lib
 
 TRAIN_FEATURES = ('image_before', 'image_after', 'location_bin', 'angle_bin', 'length_bin',
                   'poke', 'executed')
@@ -139,40 +139,25 @@ class HostBatches:
                goals: Goals | None = None):
     """`put` makes device arrays of a host batch (e.g. `trainer.global_array`); `goals`
     (None: every pair as stored) gives far goals' after-images."""
-    self._queue = queue.Queue(maxsize=prefetch)
-    self._stop = threading.Event()
-
-    def work():
+    def batches():
       step = start_step
-      try:
-        while not self._stop.is_set():
-          indices = batch_indices(seed, step, batch_size, len(source))
-          batch = read(source, indices)
-          if goals is not None:
-            after = goals.after(step, indices)
-            batch['image_after'] = read(source, after, ('image_after',))['image_after']
-            batch['one_poke'] = after == indices
-          self._queue.put(put(batch))
-          step += 1
-      except Exception as e:  # pylint: disable=broad-except
-        self._queue.put(e)    # Re-raised by __next__ instead of hanging it.
+      while True:
+        indices = batch_indices(seed, step, batch_size, len(source))
+        batch = read(source, indices)
+        if goals is not None:
+          after = goals.after(step, indices)
+          batch['image_after'] = read(source, after, ('image_after',))['image_after']
+          batch['one_poke'] = after == indices
+        yield put(batch)
+        step += 1
 
-    self._thread = threading.Thread(target=work, daemon=True)
-    self._thread.start()
+    self._batches = prefetch_lib.Background(batches(), prefetch)
 
   def __next__(self):
-    item = self._queue.get()
-    if isinstance(item, Exception):
-      raise item
-    return item
+    return next(self._batches)
 
   def close(self):
-    self._stop.set()
-    try:
-      while True:
-        self._queue.get_nowait()
-    except queue.Empty:
-      pass
+    self._batches.close()
 
 
 def gather(data: dict[str, jax.Array], indices: jax.Array,
