@@ -1,10 +1,10 @@
 """Iterators that run ahead in a background thread.
 
 The host overlaps producing items with consuming them: the data generation simulates
-and renders the next batch of pokes while the dataset writer serializes the last one,
-and the trainer reads the next batches while the devices run steps. The heavy parts of
-producing (MuJoCo's rollouts, XLA's programs, numpy) release the GIL, so the two sides
-run on separate cores.
+and renders the next batch of pokes while TFDS encodes and serializes the examples of the
+last one, and the trainer reads the next batches while the devices run steps. MuJoCo's
+rollouts and XLA's programs release the GIL while they run, so the two sides overlap
+there; the Python loops on either side take turns.
 """
 
 from __future__ import annotations
@@ -26,9 +26,10 @@ class _Raised:
 
 
 class Background(Iterator[T]):
-  """Iterates `items` in a daemon thread at most `depth` items ahead of the consumer, in
-  their order. An exception of `items` is raised by the `next` that reaches it; `close`
-  stops the producer before its next item."""
+  """Iterates `items` in a daemon thread, in their order, with at most `depth` items
+  waiting for the consumer (and one more in the making). An exception of `items` is raised
+  by the `next` that reaches it; `close` stops the producer after the item it is making,
+  closes `items` and waits for the thread."""
 
   def __init__(self, items: Iterable[T], depth: int = 1):
     if depth < 1:
@@ -39,16 +40,24 @@ class Background(Iterator[T]):
 
     def work():
       it = iter(items)
-      while not self._stop.is_set():
-        try:
-          item = next(it)
-        except StopIteration:
-          item = _END
-        except BaseException as e:  # pylint: disable=broad-except
-          item = _Raised(e)           # Raised by __next__ instead of hanging it.
-        self._queue.put(item)
-        if item is _END or isinstance(item, _Raised):
-          return
+      try:
+        while not self._stop.is_set():
+          try:
+            item = next(it)
+          except StopIteration:
+            item = _END
+          except BaseException as e:  # pylint: disable=broad-except
+            item = _Raised(e)           # Raised by __next__ instead of hanging it.
+          while not self._stop.is_set():  # A put that a close cannot leave blocked.
+            try:
+              self._queue.put(item, timeout=0.1)
+              break
+            except queue.Full:
+              pass
+          if item is _END or isinstance(item, _Raised):
+            return
+      finally:
+        getattr(it, 'close', lambda: None)()   # A generator's own cleanup, in its thread.
 
     self._thread = threading.Thread(target=work, daemon=True)
     self._thread.start()
@@ -65,8 +74,9 @@ class Background(Iterator[T]):
       raise item.error
     return item
 
-  def close(self) -> None:
-    """Stops the producer (after the item it is making) and drops what it made."""
+  def close(self, timeout: float = 60.0) -> None:
+    """Stops the producer, drops what it made and waits (up to `timeout` seconds) for it
+    to finish the item it is making."""
     self._stop.set()
     self._done = True
     try:
@@ -74,3 +84,9 @@ class Background(Iterator[T]):
         self._queue.get_nowait()
     except queue.Empty:
       pass
+    self._thread.join(timeout)
+
+  @property
+  def running(self) -> bool:
+    """Whether the producer's thread is alive."""
+    return self._thread.is_alive()

@@ -84,11 +84,12 @@ def test_write_benchmark_writes_every_pair():
   assert 'pairs: 30,' in line and float(line.rsplit('pairs_per_s: ', 1)[1].replace(',', '')) > 0
 
 
-def _cache_settings(env):
+def _cache_settings(env, compilation_cache=True):
   """The compilation-cache folder and threshold that an entry point's `cli.run` sets up."""
   code = ('import jax; from poke_jax.experiments import cli\n'
           'cli.run(lambda argv: print(repr(jax.config.jax_compilation_cache_dir), '
-          'jax.config.jax_persistent_cache_min_compile_time_secs), argv=["x"])')
+          'jax.config.jax_persistent_cache_min_compile_time_secs), argv=["x"], '
+          f'compilation_cache={compilation_cache})')
   result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           cwd=ROOT, env=env, timeout=120)
   assert result.returncode == 0, result.stderr[-2000:]
@@ -97,11 +98,15 @@ def _cache_settings(env):
 
 def test_entry_points_keep_compiled_programs_in_a_cache(tmp_path):
   """By default under ~/.cache/poke_jax/jax ($XDG_CACHE_HOME), every program; the
-  environment's JAX_COMPILATION_CACHE_DIR wins, and empty turns the cache off."""
+  environment's JAX_COMPILATION_CACHE_DIR wins (still every program), and empty turns
+  the cache off; `benchmark`'s opt-out leaves JAX's defaults."""
   env = {k: v for k, v in os.environ.items() if not k.startswith('JAX_')}
   env['XDG_CACHE_HOME'] = str(tmp_path / 'xdg')
   assert _cache_settings(env) == [repr(str(tmp_path / 'xdg' / 'poke_jax' / 'jax')), '0.0']
   assert (tmp_path / 'xdg' / 'poke_jax' / 'jax').is_dir()
+  assert _cache_settings(env, compilation_cache=False) == ['None', '1.0']   # benchmark
   own = str(tmp_path / 'own')
-  assert _cache_settings(dict(env, JAX_COMPILATION_CACHE_DIR=own))[0] == repr(own)
+  assert _cache_settings(dict(env, JAX_COMPILATION_CACHE_DIR=own)) == [repr(own), '0.0']
+  assert _cache_settings(dict(env, JAX_COMPILATION_CACHE_DIR=own,
+                              JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS='2'))[1] == '2.0'
   assert _cache_settings(dict(env, JAX_COMPILATION_CACHE_DIR=''))[0] in ("''", 'None')

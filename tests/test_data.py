@@ -372,7 +372,6 @@ def test_background_iterator_keeps_order_raises_and_stops():
   items = prefetch.Background(endless(), depth=2)
   assert [next(items) for _ in range(5)] == list(range(5))
   items.close()
-  items._thread.join(timeout=10)
-  assert not items._thread.is_alive() and len(made) <= 5 + 3
+  assert not items.running and len(made) <= 5 + 3
   with pytest.raises(ValueError, match='depth 0'):
     prefetch.Background(iter(()), depth=0)

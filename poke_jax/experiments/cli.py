@@ -16,10 +16,10 @@ import pathlib
 import sys
 from typing import Callable
 
-import jax
 from absl import app
 from absl import flags
 from absl import logging
+import jax
 from ml_collections import config_flags
 
 DEFAULT_CONFIG = str(pathlib.Path(__file__).resolve().parents[1] / 'configs' / 'default.py')
@@ -78,18 +78,22 @@ def compilation_cache_dir() -> str | None:
 
 def use_compilation_cache() -> None:
   """Turns on JAX's persistent compilation cache at `compilation_cache_dir`, unless a
-  cache folder is already configured (a test's, or the caller's), for every program, not
-  only those that compile for over a second (JAX's default; unless
-  $JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS says otherwise): the data generation
-  compiles about 90 small ones, which cost 14 s of a 3,000-pair generate on 2 CPU cores
-  (experiments/results/compilation_cache_cpu.md)."""
-  if jax.config.jax_compilation_cache_dir:
-    return
-  path = compilation_cache_dir()
-  if path:
+  caller (a test) has configured a folder already, and caches every program, not only
+  those that compile for over a second (JAX's default; unless
+  $JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS says otherwise): a 3,000-pair generate
+  compiles about 90 small programs, and a warm cache of them saves it 14 s of 36 on 2
+  CPU cores (experiments/results/compilation_cache_cpu.md)."""
+  if 'JAX_COMPILATION_CACHE_DIR' not in os.environ:
+    if jax.config.jax_compilation_cache_dir:
+      return
+    path = compilation_cache_dir()
+    if not path:
+      return
     jax.config.update('jax_compilation_cache_dir', path)
-    if 'JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS' not in os.environ:
-      jax.config.update('jax_persistent_cache_min_compile_time_secs', 0.0)
+  elif not os.environ['JAX_COMPILATION_CACHE_DIR']:
+    return
+  if 'JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS' not in os.environ:
+    jax.config.update('jax_persistent_cache_min_compile_time_secs', 0.0)
 
 
 def _parse_flags(argv: list[str]) -> list[str]:
