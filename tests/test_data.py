@@ -123,22 +123,29 @@ def test_c_engine_reset_matches_mjx_layout(world, fns):
   assert np.abs(diff[mask]).max() < 2e-3
 
 
-def test_a_diverged_poke_becomes_a_step_without_a_poke(tmp_path, monkeypatch):
-  """The C engine leaves a diverged world diverged (MuJoCo's automatic reset to the model's
-  initial positions is off), and the collector undoes that world's poke: its step becomes
-  one that executes no poke, labelled no-poke, while the other world's poke stands and the
-  episode goes on. World 0's first object flies at 1e30 m/s into its first poke, which
-  overflows its physics (MuJoCo logs its warning to MUJOCO_LOG.TXT, here in tmp_path)."""
+@pytest.mark.parametrize('backend', ['mujoco', pytest.param('mjx', marks=pytest.mark.slow)])
+def test_a_diverged_poke_becomes_a_step_without_a_poke(backend, tmp_path, monkeypatch):
+  """Either backend leaves a diverged world diverged (the C engine runs with MuJoCo's
+  automatic reset to the model's initial positions off), and the collector undoes that
+  world's poke: its step becomes one that executes no poke, labelled no-poke, while the
+  other world's poke stands and the episode goes on. World 0's first object flies at 1e30
+  m/s into its first poke, which overflows its physics (MuJoCo logs its warning to
+  MUJOCO_LOG.TXT, here in tmp_path)."""
   monkeypatch.chdir(tmp_path)
   config = default.get_config('tiny')
   config.data.no_poke_fraction = 0.0
-  collector = collect.Collector(config, 0, 'mujoco')
+  collector = collect.Collector(config, 0, backend)
   real_poke, calls = collector.backend.poke, []
   def flinging_poke(state, actions, skip):
     if not calls:
-      qvel = state.qvel.copy()
-      qvel[0, collector.world.dof_adr[int(np.argmax(state.object_mask[0]))]] = 1e30
-      state = dataclasses.replace(state, qvel=qvel)
+      dof = collector.world.dof_adr[int(np.argmax(np.asarray(state.object_mask)[0]))]
+      if backend == 'mujoco':
+        qvel = state.qvel.copy()
+        qvel[0, dof] = 1e30
+        state = dataclasses.replace(state, qvel=qvel)
+      else:
+        state = state.replace(data=state.data.replace(
+            qvel=state.data.qvel.at[0, dof].set(1e30)))
     calls.append(state)
     return real_poke(state, actions, skip)
   collector.backend.poke = flinging_poke
