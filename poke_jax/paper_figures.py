@@ -129,8 +129,8 @@ def markdown(rep: dict, header: Sequence[str] = ()) -> str:
                      f'{c["ci"][1]:.3f}] | {c["verdict"]} |')
     if r.get('diverged'):
       runs = ', '.join(f'{k} on {n}' for k, n in r['diverged'].items())
-      lines += ['', f'The physics diverged (a non-finite or runaway state; the poke undone and its '
-                    f'episode ended there) for {runs} of the tasks.']
+      lines += ['', f'The physics diverged (a non-finite or runaway state; the poke undone '
+                    f'and its episode ended there) for {runs} of the tasks.']
   return '\n'.join(lines) + '\n'
 
 

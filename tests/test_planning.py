@@ -19,6 +19,7 @@ from poke_jax.planning import planners
 from poke_jax.planning import tasks as tasks_lib
 from poke_jax.sim import actions
 from poke_jax.sim import geometry
+from poke_jax.sim import world as world_lib
 from poke_jax.training import trainer
 
 PLANNERS = ('oracle', 'greedy', 'random', 'blob')
@@ -342,10 +343,11 @@ def test_a_poke_whose_physics_diverges_is_undone(evaluation, eval_config):
       states, jax.random.split(jax.random.key(0), 2), tasks.target)
   after, step = fns['advance'](flung, pokes, jnp.zeros(2, bool), tasks.target)
   assert np.asarray(step['diverged']).tolist() == [True, False]
-  # The kept state holds no NaN; its 1e30 m/s lies beyond MuJoCo's bound, as `finite` says.
+  # The kept state holds no NaN; its 1e30 m/s lies beyond MuJoCo's bound, as `world.sound` says.
   assert np.isfinite(np.asarray(after.data.qpos)).all()
   assert np.isfinite(np.asarray(after.data.qvel)).all()
-  assert np.asarray(episodes.finite(flung)).tolist() == [False, True]
+  sound = world_lib.sound(flung.data.qpos, flung.data.qvel)
+  assert np.asarray(sound).tolist() == [False, True]
   np.testing.assert_array_equal(after.data.qpos[0], flung.data.qpos[0])
   np.testing.assert_array_equal(after.data.qvel[0], flung.data.qvel[0])
   assert np.abs(np.asarray(after.data.qpos[1] - states.data.qpos[1])).max() > 0

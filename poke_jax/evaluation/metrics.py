@@ -7,7 +7,8 @@ pose_error_deg: angle between the object's major axes in the final and goal stat
 num_pokes: pokes executed. success: final distance below `eval.success_distance`.
 stopped: the planner stopped by itself, before its poke budget ran out.
 diverged (counted, not summarized): episodes ended by a poke whose physics diverged (a
-  non-finite or runaway state, `world.sound`; undone: `episodes.run`); their metrics are those of the state before it.
+  non-finite or runaway state, `world.sound`; undone: `episodes.run`); their metrics are
+  those of the state before it.
 distance_curve (per episode, not summarized): the target's distance to its goal before
   each poke and at the end, [max_pokes + 1] (the paper's Figure 5c plots its mean).
 

@@ -61,12 +61,9 @@ def workdir(path: str | None) -> pathlib.Path:
 
 
 def compilation_cache_dir() -> str | None:
-  """Where the entry points keep compiled programs: $JAX_COMPILATION_CACHE_DIR where it
-  is set (JAX reads it itself; empty turns the cache off), else
-  ~/.cache/poke_jax/jax (under $XDG_CACHE_HOME where that is set); None where that
-  folder cannot be made."""
-  if 'JAX_COMPILATION_CACHE_DIR' in os.environ:
-    return os.environ['JAX_COMPILATION_CACHE_DIR'] or None
+  """The entry points' own folder for compiled programs, made if needed:
+  ~/.cache/poke_jax/jax (under $XDG_CACHE_HOME where that is set); None where it cannot
+  be made or written."""
   home = os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'), '.cache')
   path = os.path.join(home, 'poke_jax', 'jax')
   try:
@@ -77,21 +74,23 @@ def compilation_cache_dir() -> str | None:
 
 
 def use_compilation_cache() -> None:
-  """Turns on JAX's persistent compilation cache at `compilation_cache_dir`, unless a
-  caller (a test) has configured a folder already, and caches every program, not only
+  """Turns on JAX's persistent compilation cache: in $JAX_COMPILATION_CACHE_DIR where it
+  is set (JAX reads it itself; empty turns the cache off), else in a folder a caller (a
+  test) configured, else in `compilation_cache_dir`. It caches every program, not only
   those that compile for over a second (JAX's default; unless
   $JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS says otherwise): a 3,000-pair generate
   compiles about 90 small programs, and a warm cache of them saves it 14 s of 36 on 2
   CPU cores (experiments/results/compilation_cache_cpu.md)."""
-  if 'JAX_COMPILATION_CACHE_DIR' not in os.environ:
-    if jax.config.jax_compilation_cache_dir:
+  if 'JAX_COMPILATION_CACHE_DIR' in os.environ:
+    if not os.environ['JAX_COMPILATION_CACHE_DIR']:
       return
+  elif jax.config.jax_compilation_cache_dir:
+    return   # A caller's folder, with the caller's settings.
+  else:
     path = compilation_cache_dir()
     if not path:
       return
     jax.config.update('jax_compilation_cache_dir', path)
-  elif not os.environ['JAX_COMPILATION_CACHE_DIR']:
-    return
   if 'JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS' not in os.environ:
     jax.config.update('jax_persistent_cache_min_compile_time_secs', 0.0)
 

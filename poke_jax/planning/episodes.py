@@ -10,10 +10,10 @@ over the batch's episodes and compiled once per world and batch size:
            (`planners.missed_after`);
   advance: the poke of every episode that goes on (a stopped episode keeps its state,
            `world.select`), the next image and the target's pose. A poke whose physics
-           diverges (`world.sound`: a non-finite state, or one beyond MuJoCo's bound of 1e10:
-           MJX's single-precision solver can blow up on a
-           violent contact, such as an object flung off the table and then met by the
-           descending finger) is undone and ends its episode, marked `diverged`.
+           diverges (`world.sound`: a non-finite state, or one beyond MuJoCo's bound of
+           1e10; MJX's single-precision solver can blow up on a violent contact, such as
+           an object flung off the table and then met by the descending finger) is undone
+           and ends its episode, marked `diverged`.
 The blob baseline plans on the host (OpenCV) between the same begin and advance, so the
 physics, which dominates compile time, is compiled once for every planner. An episode
 ends when its planner stops or after its task's poke budget (at most `eval.max_pokes`);
@@ -38,20 +38,15 @@ _ACT: dict = {}
 _missed_after = jax.jit(planners_lib.missed_after)
 
 
-def finite(states: world_lib.State) -> jax.Array:
-  """Per world of a batch [B]: whether its physics state is sound (`world.sound`: qpos and
-  qvel finite and within MuJoCo's bound)."""
-  return world_lib.sound(states.data.qpos, states.data.qvel)
-
-
 def physics(world: world_lib.PokeWorld) -> dict:
   """`begin(tasks)` -> (states, first) and `advance(states, pokes, done, target)` ->
   (states, step) of `world`, jitted programs over a batch of episodes, built once per
   world: `first` and `step` hold the `frame` rendered and the target's `pos` and `quat`;
   `first` also the `goal_rgb` image and the settled `goal_pos` and `goal_quat`; `step`
   also `diverged` [B], the episodes whose poke gave an unsound state (`world.sound`; kept
-  as they were). The physics runs as the world's batch functions (`place_batch`, `poke_batch`), not as a
-  `vmap` of its per-world ones, whose batched while loops take twice as long to trace."""
+  as they were). The physics runs as the world's batch functions (`place_batch`,
+  `poke_batch`), not as a `vmap` of its per-world ones, whose batched while loops take
+  twice as long to trace."""
   if id(world) not in _PHYSICS:
     def observe(states, target):
       pos, quat = tasks_lib.target_pose(world, states, target)
@@ -64,7 +59,7 @@ def physics(world: world_lib.PokeWorld) -> dict:
 
     def advance(states, actions, done, target):
       poked = world.poke_batch(states, actions)
-      diverged = ~done & ~finite(poked)
+      diverged = ~done & ~world_lib.sound(poked.data.qpos, poked.data.qvel)
       states = world.select(done | diverged, states, poked)
       return states, dict(observe(states, target), diverged=diverged)
 
@@ -120,8 +115,8 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   the target's poses at the start (`start_pos`, `start_quat`), the end (`final_*`) and
   the goal (`goal_*`), the goal images and the tasks' poke budgets, and the target's
   positions [B, max_pokes + 1, 3] before each step and at the end. Steps after every
-  episode has ended repeat the final image with no poke executed. `seed` draws the planners' keys (one per
-  episode and step)."""
+  episode has ended repeat the final image with no poke executed. `seed` draws the
+  planners' keys (one per episode and step)."""
   max_pokes = config.eval.max_pokes
   fns = physics(world)
   states, first = fns['begin'](tasks)

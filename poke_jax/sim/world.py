@@ -79,10 +79,10 @@ def sound(qpos, qvel):
   """Per world of a batch [...]: whether its physics state (qpos [..., nq], qvel [..., nv])
   is finite and within MuJoCo's bound `MAX_VALUE`, the test that MuJoCo's C engine applies
   to positions and velocities (and accelerations, whose blow-up reaches the velocities a
-  step later) before it resets a diverged world. MJX's single-precision step can turn a violent state
-  (an object flung off the table and met by the descending finger) non-finite; the C engine
-  runs without its automatic reset (`CpuPhysics`), so that both backends leave a diverged
-  world for this test to find. numpy states give numpy."""
+  step later) before it resets a diverged world. MJX's single-precision step can turn a
+  violent state (an object flung off the table and met by the descending finger)
+  non-finite; the C engine runs without its automatic reset (`CpuPhysics`), so that both
+  backends leave a diverged world for this test to find. numpy states give numpy."""
   xp = np if isinstance(qpos, np.ndarray) else jnp
   ok = lambda x: (xp.isfinite(x) & (xp.abs(x) <= MAX_VALUE)).all(-1)
   return ok(qpos) & ok(qvel)
