@@ -2,6 +2,7 @@
 
 import dataclasses
 import os
+import re
 import subprocess
 import sys
 
@@ -165,6 +166,8 @@ def test_a_diverged_poke_becomes_a_step_without_a_poke(backend, tmp_path, monkey
 def test_dataset_loads_with_all_features(tiny_dataset):
   config, data_dir, summary = tiny_dataset
   assert 'pairs/s' in summary and '% of pokes moved' in summary
+  assert re.search(r'simulation [\d.]+ s \([\d.]+ pairs/s\), of which [\d.]+ s making \d+ '
+                   r'programs.*; writing [\d.]+ s \([\d.]+ pairs/s\), waiting [\d.]+ s', summary)
   sources = dataset.load(data_dir)
   splits = dataset.episode_splits(config)
   assert set(sources) == set(dataset.SPLITS)

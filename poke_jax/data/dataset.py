@@ -26,6 +26,7 @@ import tqdm
 
 from poke_jax import locks
 from poke_jax import prefetch
+from poke_jax import timing
 from poke_jax.data import collect
 from poke_jax.data import tfds_compat
 from poke_jax.sim import mjx_impl
@@ -127,6 +128,9 @@ class Stats:
     self.pokes = self.moved = self.no_poke = 0
     self.diverged = 0   # Pokes undone because their physics diverged (`Collector.diverged`).
     self.translation = self.rotation = 0.0
+    # Seconds the background thread spent simulating and rendering batches (compilation
+    # included), and seconds the writer waited for it.
+    self.simulate_s = self.wait_s = 0.0
 
   def add(self, ex):
     self.no_poke += bool(ex['no_poke'])
@@ -140,6 +144,18 @@ class Stats:
     self.moved += bool(np.any(shift > self.threshold))
     self.translation += float(shift.max(initial=0.0))
     self.rotation += float(turn.max(initial=0.0))
+
+  def wall_split(self, seconds: float, total: int,
+                 compiled: timing.CompileTime | None = None) -> str:
+    """Where the wall time went: the simulation (in its thread, with JAX's compilation
+    of it) and the writer (TFDS's encoding, serialization and writing: the wall time less
+    its waits for the simulation). The two overlap, so they may add up to more."""
+    rate = lambda s: f'{total / max(s, 1e-9):.1f} pairs/s'
+    writing = max(seconds - self.wait_s, 0.0)
+    return (f'simulation {self.simulate_s:.1f} s ({rate(self.simulate_s)})'
+            + (f', of which {compiled.describe()}' if compiled is not None else '')
+            + f'; writing {writing:.1f} s ({rate(writing)}), waiting {self.wait_s:.1f} s '
+            f'for the simulation')
 
   def summary(self, seconds: float, total: int) -> str:
     n = max(self.pokes, 1)
@@ -210,7 +226,12 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
     split_of = {int(e): name for name, ids in splits.items() for e in ids}
     batches = prefetch.Background(self._simulated_batches(np.fromiter(split_of, np.int64)))
     try:
-      for batch in batches:
+      while True:
+        tic = time.perf_counter()
+        batch = next(batches, None)
+        self.stats.wait_s += time.perf_counter() - tic
+        if batch is None:
+          break
         for ex in batch:
           yield split_of[int(ex['episode_id'])], f'{ex["episode_id"]}_{ex["step"]}', ex
     finally:
@@ -228,16 +249,19 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
       ids = episode_ids[episode_ids % pools == pool]
       if not len(ids):
         continue
+      tic = time.perf_counter()
       if pool not in self._collectors:
         self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
       collector = self._collectors[pool]
       size = math.ceil(len(ids) / math.ceil(len(ids) / cfg.data.batch_size))
       for start in range(0, len(ids), size):
         batch = list(collector.episodes(ids[start:start + size], pad_to=size))
+        self.stats.simulate_s += time.perf_counter() - tic
         for ex in batch:
           self.stats.add(ex)
         bar.update(len(batch))
         yield batch
+        tic = time.perf_counter()
     self.stats.diverged = sum(c.diverged for c in self._collectors.values())
     bar.close()
 
@@ -288,7 +312,8 @@ def validate(config) -> None:
 
 
 def generate(config, data_dir: pathlib.Path) -> str:
-  """Builds the dataset into `data_dir` unless it is complete; returns a summary line."""
+  """Builds the dataset into `data_dir` unless it is complete; returns a summary: what
+  was made, and where the wall time went (`Stats.wall_split`)."""
   data_dir = pathlib.Path(data_dir)
   validate(config)
   with locks.hold(data_dir, 'generate'):
@@ -301,7 +326,8 @@ def generate(config, data_dir: pathlib.Path) -> str:
     b = builder(config, data_dir)
     start = time.perf_counter()
     try:
-      b.download_and_prepare()
+      with timing.CompileTime() as compiled:
+        b.download_and_prepare()
     except (OSError, RuntimeError) as e:
       if not _disk_full(e):
         raise
@@ -317,7 +343,8 @@ def generate(config, data_dir: pathlib.Path) -> str:
     where = f'{impl}, {len(collect.mjx_devices(impl))} device(s)'
   else:
     where = f'{config.data.num_threads or os.cpu_count()} thread(s)'
-  return f'[{backend}, {where}] ' + b.stats.summary(seconds, total)
+  return (f'[{backend}, {where}] ' + b.stats.summary(seconds, total) + '\n'
+          + b.stats.wall_split(seconds, total, compiled))
 
 
 def _disk_full(error: BaseException) -> bool:
