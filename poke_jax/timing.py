@@ -8,22 +8,25 @@ persistent compilation cache); `CompileTime` collects those spans while it is op
 
 from __future__ import annotations
 
+import contextlib
 import threading
+from typing import Iterable
 
 from jax import monitoring
 
 # The stages of making a program: tracing to a jaxpr, lowering it, and XLA's compilation
-# (which includes a read from the persistent compilation cache, where that hits).
-EVENTS = ('/jax/core/compile/jaxpr_trace_duration',
-          '/jax/core/compile/jaxpr_to_mlir_module_duration',
-          '/jax/core/compile/backend_compile_duration')
+# (which includes the persistent compilation cache's lookup, and its write on a miss).
+_TRACE = '/jax/core/compile/jaxpr_trace_duration'
+_LOWER = '/jax/core/compile/jaxpr_to_mlir_module_duration'
 _COMPILE = '/jax/core/compile/backend_compile_duration'
+EVENTS = (_TRACE, _LOWER, _COMPILE)
 _CACHE_HIT = '/jax/compilation_cache/cache_hits'
 
 
-def union_seconds(spans) -> float:
+def union_seconds(spans: Iterable[tuple[float, float]]) -> float:
   """The length of the union of the intervals [(start, end)]: nested and overlapping
-  spans (a trace inside a trace, programs compiled at once in two threads) count once."""
+  spans (a compilation inside a trace, programs compiled at once in two threads) count
+  once."""
   total, reach = 0.0, float('-inf')
   for start, end in sorted(spans):
     if end > reach:
@@ -56,14 +59,18 @@ class CompileTime:
       with self._lock:
         self.cache_hits += 1
 
-  def __enter__(self) -> 'CompileTime':
+  def __enter__(self) -> CompileTime:
     monitoring.register_event_time_span_listener(self._span)
     monitoring.register_event_listener(self._event)
     return self
 
   def __exit__(self, *exc) -> None:
-    monitoring.unregister_event_time_span_listener(self._span)
-    monitoring.unregister_event_listener(self._event)
+    # Gone already where someone cleared JAX's listeners: nothing to remove, and the
+    # exception that may be leaving the block stays the one raised.
+    with contextlib.suppress(AssertionError, ValueError):
+      monitoring.unregister_event_time_span_listener(self._span)
+    with contextlib.suppress(AssertionError, ValueError):
+      monitoring.unregister_event_listener(self._event)
 
   @property
   def seconds(self) -> float:
@@ -71,7 +78,8 @@ class CompileTime:
       return union_seconds(self._spans)
 
   def describe(self) -> str:
-    """'S s making N programs (H from the persistent cache)': traced, lowered and
-    compiled or read from the cache."""
+    """'S s making N program(s) (H from the persistent cache)': traced, lowered and
+    compiled, or read from the cache."""
     hits = f' ({self.cache_hits} from the persistent cache)' if self.cache_hits else ''
-    return f'{self.seconds:.1f} s making {self.programs} programs{hits}'
+    return f'{self.seconds:.1f} s making {self.programs} program(s){hits}'
+

@@ -166,8 +166,14 @@ def test_a_diverged_poke_becomes_a_step_without_a_poke(backend, tmp_path, monkey
 def test_dataset_loads_with_all_features(tiny_dataset):
   config, data_dir, summary = tiny_dataset
   assert 'pairs/s' in summary and '% of pokes moved' in summary
-  assert re.search(r'simulation [\d.]+ s \([\d.]+ pairs/s\), of which [\d.]+ s making \d+ '
-                   r'programs.*; writing [\d.]+ s \([\d.]+ pairs/s\), waiting [\d.]+ s', summary)
+  split = re.search(r'in ([\d.]+) s, .*\nsimulation ([\d.]+) s \([\d.]+ pairs/s\), of which '
+                    r'([\d.]+) s making (\d+) program\(s\).*; writing ([\d.]+) s '
+                    r'\([\d.]+ pairs/s\), waiting ([\d.]+) s', summary)
+  assert split, summary
+  builder, simulation, making, programs, writing, waiting = map(float, split.groups())
+  # One decimal each: the parts within 0.1 s (0.2 s for a sum) of what holds them.
+  assert 0 < simulation <= builder + 0.1 and 0 <= making <= simulation + 0.1
+  assert abs(writing + waiting - builder) <= 0.2 and programs >= 0
   sources = dataset.load(data_dir)
   splits = dataset.episode_splits(config)
   assert set(sources) == set(dataset.SPLITS)

@@ -1,5 +1,7 @@
 """JAX's compilation time, measured from its monitoring events (`poke_jax.timing`)."""
 
+import threading
+
 import jax
 import jax.numpy as jnp
 
@@ -18,9 +20,21 @@ def test_compile_time_counts_the_programs_made_inside_it():
   with timing.CompileTime() as made:
     f(x).block_until_ready()
   assert made.programs == 1 and made.seconds > 0
-  assert 'making 1 programs' in made.describe()
+  assert 'making 1 program(s)' in made.describe()
   with timing.CompileTime() as again:      # Compiled already: nothing traced or compiled.
     f(x).block_until_ready()
   assert again.programs == 0 and again.seconds == 0
   f(jnp.arange(3.0))                       # After the context: not recorded.
   assert made.programs == 1
+
+
+def test_compile_time_counts_programs_made_in_another_thread():
+  """Data generation compiles in its simulation thread; the main thread's CompileTime
+  sees it."""
+  f = jax.jit(lambda x: jnp.tanh(x) - 2 * x)
+  x = jnp.arange(5.0)
+  with timing.CompileTime() as made:
+    worker = threading.Thread(target=lambda: f(x).block_until_ready())
+    worker.start()
+    worker.join()
+  assert made.programs == 1 and made.seconds > 0
