@@ -170,10 +170,10 @@ def test_dataset_loads_with_all_features(tiny_dataset):
                     r'([\d.]+) s making (\d+) program\(s\).*; writing ([\d.]+) s '
                     r'\([\d.]+ pairs/s\), waiting ([\d.]+) s', summary)
   assert split, summary
-  builder, simulation, making, programs, writing, waiting = map(float, split.groups())
+  builder, simulation, making, _, writing, waiting = map(float, split.groups())
   # One decimal each: the parts within 0.1 s (0.2 s for a sum) of what holds them.
   assert 0 < simulation <= builder + 0.1 and 0 <= making <= simulation + 0.1
-  assert abs(writing + waiting - builder) <= 0.2 and programs >= 0
+  assert abs(writing + waiting - builder) <= 0.2
   sources = dataset.load(data_dir)
   splits = dataset.episode_splits(config)
   assert set(sources) == set(dataset.SPLITS)

@@ -145,17 +145,15 @@ class Stats:
     self.translation += float(shift.max(initial=0.0))
     self.rotation += float(turn.max(initial=0.0))
 
-  def wall_split(self, seconds: float, total: int,
-                 compiled: timing.CompileTime | None = None) -> str:
+  def wall_split(self, seconds: float, total: int, compiled: timing.CompileTime) -> str:
     """Where the wall time went: the simulation (in its thread, with JAX's compilation
     of it) and the writer (TFDS's encoding, serialization and writing: the wall time less
     its waits for the simulation). The two overlap, so they may add up to more."""
     rate = lambda s: f'{total / max(s, 1e-9):.1f} pairs/s'
     writing = max(seconds - self.wait_s, 0.0)
-    return (f'simulation {self.simulate_s:.1f} s ({rate(self.simulate_s)})'
-            + (f', of which {compiled.describe()}' if compiled is not None else '')
-            + f'; writing {writing:.1f} s ({rate(writing)}), waiting {self.wait_s:.1f} s '
-            f'for the simulation')
+    return (f'simulation {self.simulate_s:.1f} s ({rate(self.simulate_s)}), of which '
+            f'{compiled.describe()}; writing {writing:.1f} s ({rate(writing)}), waiting '
+            f'{self.wait_s:.1f} s for the simulation')
 
   def summary(self, seconds: float, total: int) -> str:
     n = max(self.pokes, 1)
