@@ -170,18 +170,18 @@ def test_model_options_train_and_decode():
   state, metrics = jax.jit(lambda s, b: trainer.train_step(config, s, b))(state, batch)
   assert np.isfinite(float(metrics['loss']))
   model = networks.make_model(config)
-  (loc, ang, length), probs = model.apply({'params': state.params}, batch['image_before'],
-                                          batch['image_after'],
-                                          method=poke_model.PokeModel.decode)
+  # Jitted: a program for all bins allowed (any stop threshold), one for some.
+  decode = jax.jit(lambda allowed, t: model.apply(
+      {'params': state.params}, batch['image_before'], batch['image_after'], allowed=allowed,
+      stop_probability=t, method=poke_model.PokeModel.decode))
+  (loc, ang, length), probs = decode(None, 0.5)
   assert loc.shape == ang.shape == length.shape == (4,)
   np.testing.assert_allclose(np.asarray(probs[1]).sum(-1), 1.0, rtol=1e-5)
   # `allowed` leaves out the bins it excludes; none allowed means all are.
   allowed = np.ones(probs[0].shape, bool)
   allowed[np.arange(4), np.asarray(loc)] = False
   allowed[3] = False
-  (loc2, _, _), probs2 = model.apply({'params': state.params}, batch['image_before'],
-                                     batch['image_after'], allowed=allowed,
-                                     method=poke_model.PokeModel.decode)
+  (loc2, _, _), probs2 = decode(allowed, 0.5)
   masked = np.where(allowed[:3], np.asarray(probs[0][:3]), -1)
   np.testing.assert_array_equal(np.asarray(loc2[:3]), masked.argmax(-1))
   assert int(loc2[3]) == int(loc[3])
@@ -189,9 +189,7 @@ def test_model_options_train_and_decode():
   # 'No poke' wherever its probability reaches `stop_probability`.
   p_stop = np.asarray(probs[2])[:, -1]
   for t in (np.sort(p_stop)[1:3].mean(), 1.0):   # Between two of them: no rounding ties.
-    (_, _, length3), _ = model.apply({'params': state.params}, batch['image_before'],
-                                     batch['image_after'], stop_probability=float(t),
-                                     method=poke_model.PokeModel.decode)
+    (_, _, length3), _ = decode(None, float(t))
     np.testing.assert_array_equal(np.asarray(length3) == config.data.length_bins, p_stop >= t)
 
 

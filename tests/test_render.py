@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import BATCH
+from poke_jax.sim import batched
 from poke_jax.sim import probes
 from poke_jax.sim import render as render_lib
 
@@ -57,7 +58,7 @@ def test_finger_is_out_of_view_after_poke(world, fns, scenes):
 
 
 def test_randomization_off_is_identity_and_on_changes_image(world, scenes):
-  one = jax.tree_util.tree_map(lambda x: x[0], scenes)
+  one = batched.world_at(scenes, 0)
   assert world.randomized_render_params(jax.random.key(0)) is None   # Off: the defaults.
   default = world.render_params()
   render = jax.jit(world.render)
@@ -74,8 +75,8 @@ def test_randomization_off_is_identity_and_on_changes_image(world, scenes):
 
 
 def test_sensor_noise(world, scenes):
-  one = jax.tree_util.tree_map(lambda x: x[0], scenes)
-  noisy = render_lib.Renderer(world.mj_model, 'kinect', 32, 32, noise_std=4.0)
+  one = batched.world_at(scenes, 0)
+  noisy = jax.jit(render_lib.Renderer(world.mj_model, 'kinect', 32, 32, noise_std=4.0))
   a = noisy(one.data.geom_xpos, one.data.geom_xmat, key=jax.random.key(0))
   b = noisy(one.data.geom_xpos, one.data.geom_xmat, key=jax.random.key(1))
   clean = noisy(one.data.geom_xpos, one.data.geom_xmat)

@@ -155,12 +155,14 @@ def test_forward_term_skips_far_goals():
                length_bin=np.array([0, 1, 2, 3]),
                poke=np.tile(np.array([0.0, 0.0, 0.5, 0.04], np.float32), (4, 1)),
                executed=np.ones(4, bool))
-  forward = lambda b: float(losses.joint_loss(params, model, b, 0.1)[1]['forward_loss'])
+  loss = jax.jit(lambda b: losses.joint_loss(params, model, b, 0.1)[1]['forward_loss'])
+  forward = lambda b: float(loss(b))
   marked = dict(batch, one_poke=np.array([True, True, False, False]))
   first_two = {k: v[:2] for k, v in batch.items()}
   # The unit (the after-features' mean length) is the whole batch's, so rescale by it.
-  x_next = model.apply({'params': params}, batch['image_before'], batch['image_after'],
-                       method=poke_model.PokeModel.encode_pair)[1]
+  x_next = jax.jit(lambda a, b: model.apply({'params': params}, a, b,
+                                            method=poke_model.PokeModel.encode_pair)[1])(
+      batch['image_before'], batch['image_after'])
   norms = np.linalg.norm(np.asarray(x_next, np.float64), axis=-1)
   np.testing.assert_allclose(forward(marked) * norms.mean(),
                              forward(first_two) * norms[:2].mean(), rtol=1e-4)

@@ -7,6 +7,7 @@ import pytest
 
 from conftest import BATCH
 from poke_jax.configs import default
+from poke_jax.sim import batched
 from poke_jax.sim import rotations
 from poke_jax.sim import world as world_lib
 
@@ -83,7 +84,7 @@ def test_bad_world_config_is_a_clear_error():
 def test_jittered_layout_moves_each_object_a_little(world, rollout):
   """The layout of a no-poke pair's second scene: every object within the radius of where
   it stood and turned within the bound; a knocked-over object refuses the jitter."""
-  state = jax.tree_util.tree_map(lambda x: x[0], rollout[0])
+  state = batched.world_at(rollout[0], 0)
   qpos = state.data.qpos
   radius, turn = 0.015, 0.5
   xy, yaw, upright = jax.jit(world.jittered_layout, static_argnums=(2, 3))(

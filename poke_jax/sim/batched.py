@@ -7,6 +7,7 @@ and a renderer, random pokes and poses vmapped over the batch).
 
 from __future__ import annotations
 
+import functools
 from typing import Callable
 
 import jax
@@ -41,3 +42,11 @@ def jitted(world: world_lib.PokeWorld) -> dict[str, Callable]:
   return dict(reset=reset, place=place,
               poke=jax.jit(world.poke_batch), render=jax.jit(render),
               random_pokes=jax.jit(random_pokes), pose=jax.jit(pose))
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def world_at(batch, index: int):
+  """World `index` of a batched pytree (a State, a Frame), sliced in one program:
+  indexing each leaf outside `jit` compiles a program per leaf shape, about a hundred for
+  MJX's data."""
+  return jax.tree_util.tree_map(lambda x: x[index], batch)

@@ -77,6 +77,6 @@ def write_world_pictures(config: ml_collections.ConfigDict, workdir: pathlib.Pat
   frames, acts, states = poke_rollout(world, jax.random.key(config.seed),
                                       config.demo.num_worlds, config.demo.num_pokes)
   scale = max(1, 256 // config.render.height)
-  first = jax.tree_util.tree_map(lambda x: x[0], states[0])
+  first = batched.world_at(states[0], 0)
   return [viz.write_png(workdir / 'world_pokes.png', poke_grid(world, frames, acts, scale)),
           viz.write_png(workdir / 'world_overview.png', overview_image(world, first))]
