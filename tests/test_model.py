@@ -333,6 +333,14 @@ def _tiny_with_local_heads(**fields):
   return config, model, networks.init_params(model, jax.random.PRNGKey(0))
 
 
+def _jitted_apply(model, params):
+  """`apply(method, *args)`: `model.apply` of `method` with `params`, jitted (a program per
+  method and argument shapes, not one per operation)."""
+  fn = jax.jit(lambda p, *args, method: model.apply({'params': p}, *args, method=method),
+               static_argnames='method')
+  return lambda method, *args: fn(params, *args, method=method)
+
+
 def test_location_map_adds_a_cell_logit_to_every_bin_of_its_cell():
   """`model.location_map`: the location logits are the dense head's plus one logit per
   conv5 cell, the same for every bin whose centre lies in that cell; and it needs the
@@ -342,7 +350,7 @@ def test_location_map_adds_a_cell_logit_to_every_bin_of_its_cell():
   rng = np.random.default_rng(0)
   before = rng.integers(0, 256, batch['image_before'].shape, dtype=np.uint8)
   after = rng.integers(0, 256, batch['image_after'].shape, dtype=np.uint8)
-  apply = lambda method, *args: model.apply({'params': params}, *args, method=method)
+  apply = _jitted_apply(model, params)
   h = apply(poke_model.PokeModel.inverse_hidden,
             *apply(poke_model.PokeModel.encode_pair, before, after))
   logits = np.asarray(apply(poke_model.PokeModel.location_logits, h))
@@ -377,7 +385,7 @@ def test_goal_offset_points_from_the_location_to_the_goal_maps_soft_argmax():
   rng = np.random.default_rng(0)
   size = config.render.height
   before, after = (rng.integers(0, 256, (2, size, size, 3), dtype=np.uint8) for _ in range(2))
-  apply = lambda method, *args: model.apply({'params': params}, *args, method=method)
+  apply = _jitted_apply(model, params)
   h = apply(poke_model.PokeModel.inverse_hidden,
             *apply(poke_model.PokeModel.encode_pair, before, after))
   location = jnp.array([0, 20 * 13 + 7])      # Bins (0, 0) and (13, 7) of 20 x 20.
@@ -402,7 +410,7 @@ def test_one_hidden_state_serves_many_candidate_locations():
   rng = np.random.default_rng(1)
   size = config.render.height
   before, after = (rng.integers(0, 256, (1, size, size, 3), dtype=np.uint8) for _ in range(2))
-  apply = lambda method, *args: model.apply({'params': params}, *args, method=method)
+  apply = _jitted_apply(model, params)
   h = apply(poke_model.PokeModel.inverse_hidden,
             *apply(poke_model.PokeModel.encode_pair, before, after), before, after)
   location = jnp.array([0, 19, 20 * 10 + 5, 399])
@@ -427,7 +435,7 @@ def test_glimpse_reads_both_images_pixels_around_the_location():
   rng = np.random.default_rng(0)
   size = config.render.height                     # 32: bins of 1.6 pixels.
   before, after = (rng.integers(0, 256, (2, size, size, 3), dtype=np.uint8) for _ in range(2))
-  apply = lambda method, *args: model.apply({'params': params}, *args, method=method)
+  apply = _jitted_apply(model, params)
   features = apply(poke_model.PokeModel.encode_pair, before, after)
   h = apply(poke_model.PokeModel.inverse_hidden, *features, before, after)
   location = jnp.array([20 * 10 + 5, 19])         # Bins (10, 5) and (0, 19) of 20 x 20.
