@@ -217,11 +217,12 @@ def test_forward_loss_is_the_l1_distance_over_features():
   batch = networks.example_batch(model.spec, 4)
   batch['image_before'] = jnp.asarray(rng.integers(0, 256, batch['image_before'].shape), jnp.uint8)
   batch['image_after'] = jnp.asarray(rng.integers(0, 256, batch['image_after'].shape), jnp.uint8)
-  _, metrics = losses.joint_loss(state.params, model, batch, config.model.fwd_weight)
+  loss_metrics = jax.jit(lambda weight: losses.joint_loss(state.params, model, batch, weight)[1])
+  metrics = loss_metrics(config.model.fwd_weight)
   u = losses.normalize_poke(batch['poke'], model.spec)
-  x_t, x_next, x_pred, _ = model.apply({'params': state.params}, batch['image_before'],
-                                       batch['image_after'], batch['location_bin'],
-                                       batch['angle_bin'], u)
+  x_t, x_next, x_pred, _ = jax.jit(model.apply)({'params': state.params}, batch['image_before'],
+                                                batch['image_after'], batch['location_bin'],
+                                                batch['angle_bin'], u)
   x_t, x_pred, x_next = (np.asarray(x, np.float64) for x in (x_t, x_pred, x_next))
   unit = np.mean(np.linalg.norm(x_next, axis=-1))
   expected = np.mean(np.sum(np.abs(x_pred - x_next), -1)) / unit
@@ -232,7 +233,7 @@ def test_forward_loss_is_the_l1_distance_over_features():
                              config.model.fwd_weight * expected, rtol=1e-5)
   np.testing.assert_allclose(float(metrics['loss']),
                              float(metrics['inverse_loss'] + metrics['forward_term']), rtol=1e-6)
-  _, inverse_only = losses.joint_loss(state.params, model, batch, 0.0)
+  inverse_only = loss_metrics(0.0)
   assert float(inverse_only['loss']) == float(inverse_only['inverse_loss'])
 
 
@@ -296,11 +297,11 @@ def test_decoding_over_the_dihedral_views_is_equivariant():
                                                    method=poke_model.PokeModel.decode),
                    static_argnums=2)
   _, (plain, _, _) = decode(before, after, 'none')
-  h = model.apply({'params': params}, *model.apply(
-      {'params': params}, before, after, method=poke_model.PokeModel.encode_pair),
-      before, after, method=poke_model.PokeModel.inverse_hidden)
-  np.testing.assert_allclose(plain, jax.nn.softmax(model.apply(
-      {'params': params}, h, method=poke_model.PokeModel.location_logits)), rtol=1e-5)
+  apply = _jitted_apply(model, params)
+  h = apply(poke_model.PokeModel.inverse_hidden,
+            *apply(poke_model.PokeModel.encode_pair, before, after), before, after)
+  np.testing.assert_allclose(plain, jax.nn.softmax(apply(poke_model.PokeModel.location_logits, h)),
+                             rtol=1e-5)
   (loc, ang, length), probs = decode(before, after, 'dihedral')
   g, a = config.data.location_grid, config.data.angle_bins
   loc_perm, ang_perm = symmetry.permutations('dihedral', g, a)
