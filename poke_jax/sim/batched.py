@@ -2,7 +2,8 @@
 
 Data collection, the demo, the benchmark and the tests all step many worlds at once
 through the same programs: `jitted(world)` builds them (the world's *_batch functions,
-and a renderer, random pokes and poses vmapped over the batch).
+and a renderer, random pokes and poses vmapped over the batch); `world_at` takes one world
+out of a batch.
 """
 
 from __future__ import annotations
