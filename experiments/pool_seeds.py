@@ -9,7 +9,12 @@ Each NAME is one model evaluated once per training seed on the same task set as 
 --reference file (checked task by task, as `compare_planners.py` does); `single` is
 compared on pose error, the other suites on --metric. One line per NAME and suite.
 --reference may name several files (FILE,FILE,...: a learned reference planner's
-training seeds), pooled per task the same way.
+training seeds), pooled per task the same way. A file may name its own planner as
+FILE:PLANNER, for an evaluation of several runs together (`evaluate --workdirs`, whose
+planners are greedy@RUN):
+
+  python experiments/pool_seeds.py --reference EVAL/metrics.json \
+      joint=EVAL/metrics.json:greedy@joint_s0,EVAL/metrics.json:greedy@joint_s1
 """
 
 import argparse
@@ -23,12 +28,23 @@ import compare_planners  # pylint: disable=g-import-not-at-top,wrong-import-posi
 from poke_jax.evaluation import metrics  # pylint: disable=g-import-not-at-top,wrong-import-position
 
 
-def _seed_episodes(files: list, runs: list, suite: str, planner: str, tasks=None,
+def _entries(spec: str, planner: str) -> tuple[list, list]:
+  """The files of FILE[:PLANNER],FILE[:PLANNER],... and each one's planner (`planner`
+  where it names none)."""
+  files, planners = [], []
+  for entry in spec.split(','):
+    path, colon, own = entry.rpartition(':')
+    files.append(path if colon and own else entry)
+    planners.append(own if colon and own else planner)
+  return files, planners
+
+
+def _seed_episodes(files: list, runs: list, suite: str, planners: list, tasks=None,
                    against: str = '') -> list:
-  """Each seed's episodes of `planner` on `suite`, every seed checked to hold `tasks` (a
+  """Each seed's episodes of its planner on `suite`, every seed checked to hold `tasks` (a
   `compare_planners.task_set`; default the first seed's, `against` names their file)."""
   episodes = []
-  for f, run in zip(files, runs):
+  for f, run, planner in zip(files, runs, planners):
     if planner not in run.get(suite, {}):
       raise SystemExit(f'{f}: no {planner!r} on {suite!r}')
     mine = run[suite][planner]['episodes']
@@ -51,27 +67,26 @@ def main(argv=None):
   parser.add_argument('--suites', default='near,far,single')
   args = parser.parse_args(argv)
   suites = args.suites.split(',')
-  ref_files = args.reference.split(',')
+  ref_files, ref_planners = _entries(args.reference, args.reference_planner)
   ref_runs = [compare_planners.load(f) for f in ref_files]
   # Per suite: the reference's episodes, one list a seed, and their task set.
   references = {}
   for suite in suites:
-    theirs = _seed_episodes(ref_files, ref_runs, suite, args.reference_planner)
-    references[suite] = theirs, compare_planners.task_set(suite, args.reference_planner,
-                                                          theirs[0])
+    theirs = _seed_episodes(ref_files, ref_runs, suite, ref_planners)
+    references[suite] = theirs, compare_planners.task_set(suite, ref_planners[0], theirs[0])
   print(f'training seeds pooled: per task the mean over seeds of {args.planner}, against '
         f'{args.reference_planner} on the same tasks')
   for spec in args.models:
     name, eq, files = spec.partition('=')
     if not eq or not files:
       raise SystemExit(f'{spec!r}: not NAME=FILE,FILE,...')
-    files = files.split(',')
+    files, planners = _entries(files, args.planner)
     runs = [compare_planners.load(f) for f in files]
     for suite in suites:
       key = compare_planners.suite_metric(suite, args.metric)
       theirs, tasks = references[suite]
       episodes = [np.asarray(e[key], float) for e in _seed_episodes(
-          files, runs, suite, args.planner, tasks, ref_files[0])]
+          files, runs, suite, planners, tasks, ref_files[0])]
       pooled = np.mean(episodes, 0)
       ref = np.mean([np.asarray(e[key], float) for e in theirs], 0)
       c = metrics.paired_ratio(pooled, ref)

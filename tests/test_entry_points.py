@@ -101,6 +101,19 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   assert stored['near']['oracle']['num_episodes'] == 2
   assert stored['near']['greedy@run']['episodes'] == stored['near']['greedy@twin']['episodes']
   assert (evals / 'relative_location_error.png').is_file()
+  # Their seeds pooled from one file, each entry naming its planner: the same run twice
+  # against itself is 1.000; against the oracle not; a planner the file lacks is named.
+  both = f'{evals / "metrics.json"}:greedy@run,{evals / "metrics.json"}:greedy@twin'
+  out = pool('--reference', f'{evals / "metrics.json"}:greedy@run', '--suites', 'near',
+             f'twins={both}')
+  assert out.returncode == 0, out.stderr[-3000:]
+  assert out.stdout.splitlines()[1].split(' = ')[1][:5] == '1.000'
+  out = pool('--reference', evals / 'metrics.json', '--reference_planner', 'oracle',
+             '--suites', 'near', f'twins={both}')
+  assert out.returncode == 0 and ' = ' in out.stdout.splitlines()[1], out.stderr[-3000:]
+  out = pool('--reference', evals / 'metrics.json', '--reference_planner', 'oracle',
+             '--suites', 'near', f'twins={evals / "metrics.json"}:greedy@nobody')
+  assert out.returncode != 0 and "no 'greedy@nobody' on 'near'" in out.stderr.strip().splitlines()[-1]
 
 
 def test_evaluate_several_runs_needs_out_and_distinct_names(tmp_path):
