@@ -61,8 +61,11 @@ def main(argv=None):
   parser.add_argument('models', nargs='+', help='NAME=FILE,FILE,...: one file a seed')
   parser.add_argument('--reference', required=True,
                       help='The evaluation holding the reference (FILE,FILE,...: one a seed).')
-  parser.add_argument('--reference_planner', default='blob')
-  parser.add_argument('--planner', default='greedy')
+  parser.add_argument('--reference_planner', default='blob',
+                      help='The reference files\' planner where an entry names none; the '
+                      'reference\'s name in the output.')
+  parser.add_argument('--planner', default='greedy',
+                      help='The models\' planner where an entry names none.')
   parser.add_argument('--metric', default='relative_location_error')
   parser.add_argument('--suites', default='near,far,single')
   args = parser.parse_args(argv)
