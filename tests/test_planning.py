@@ -219,6 +219,21 @@ def test_suites_spread_over_the_object_pools():
     runner.suite_pools(config, 'near')
 
 
+def test_obstacle_tasks_lay_out_for_the_largest_objects():
+  """The default config's pool 2 (objects 7 to 12 cm in radius, two of which need more
+  than 40 cm between start and goal): the obstacle stands half-way, clear of both ends."""
+  config = default.get_config('default')
+  world, tasks = runner.suite_tasks(config, 'obstacle', 3, pool=2)
+  radius = np.asarray(world.object_radius)
+  xy, goal, mask = (np.asarray(a) for a in (tasks.xy, tasks.goal_xy, tasks.mask))
+  for i, slot in enumerate(np.asarray(tasks.target)):
+    obstacle = [s for s in np.nonzero(mask[i])[0] if s != slot]
+    assert len(obstacle) == 1
+    obstacle = obstacle[0]
+    np.testing.assert_allclose(xy[i, obstacle], (xy[i, slot] + goal[i, slot]) / 2, atol=1e-6)
+    assert np.linalg.norm(goal[i, slot] - xy[i, slot]) >= 2 * (radius[slot] + radius[obstacle])
+
+
 def test_single_poke_suite_allows_one_poke(eval_config):
   world = runner.suite_world(eval_config, 'single')
   tasks = tasks_lib.make_suite(world, 'single', 2, seed=0, max_poke=0.12, max_pokes=8)

@@ -6,7 +6,9 @@ A suite is a fixed-seed batch of `Task`s, so that every planner sees the same ta
   pose:        rotation-dominant (45 to 90 deg, under 2 cm), objects with a long axis;
   novel:       `near` goals for the held-out objects (`sim.objects='novel'`);
   distractors: `near` goals with two more objects that stay where they are;
-  obstacle:    another object standing half-way between the object and its goal;
+  obstacle:    another object standing half-way between the object and its goal, 15 to
+               40 cm away (the room the two objects need, and up to 5 cm more, where
+               that room exceeds 35 cm);
   single:      the paper's single-poke protocol (its Figure 5a): `near` goals for objects
                with a long axis, one poke allowed, scored by the pose error.
 Initial and goal states are simulated (objects dropped and settled), and the goal pose
@@ -119,7 +121,7 @@ def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
         goal = rng.uniform(-limit, limit, 2)
         dist = np.linalg.norm(goal - xy[slot])
         need = 2 * (radius[slot] + radius[obstacle]) + 3 * margin
-        if not max(need, 0.15) <= dist <= 0.4:
+        if not max(need, 0.15) <= dist <= max(0.4, need + 0.05):
           continue
         xy = xy.copy()
         xy[obstacle] = (goal + xy[slot]) / 2
