@@ -102,7 +102,8 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   assert stored['near']['greedy@run']['episodes'] == stored['near']['greedy@twin']['episodes']
   assert (evals / 'relative_location_error.png').is_file()
   # Their seeds pooled from one file, each entry naming its planner: the same run twice
-  # against itself is 1.000; against the oracle not; a planner the file lacks is named.
+  # against itself is 1.000; a plain reference file takes --reference_planner beside
+  # them; a planner the file lacks is named.
   both = f'{evals / "metrics.json"}:greedy@run,{evals / "metrics.json"}:greedy@twin'
   out = pool('--reference', f'{evals / "metrics.json"}:greedy@run', '--suites', 'near',
              f'twins={both}')
