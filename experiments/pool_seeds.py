@@ -39,6 +39,12 @@ def _entries(spec: str, planner: str) -> tuple[list, list]:
   return files, planners
 
 
+def _label(planners: list) -> str:
+  """The planner the entries share, without their runs' `@RUN` (else the entries joined)."""
+  bases = sorted({p.partition('@')[0] for p in planners})
+  return bases[0] if len(bases) == 1 else '+'.join(bases)
+
+
 def _seed_episodes(files: list, runs: list, suite: str, planners: list, tasks=None,
                    against: str = '') -> list:
   """Each seed's episodes of its planner on `suite`, every seed checked to hold `tasks` (a
@@ -77,13 +83,15 @@ def main(argv=None):
   for suite in suites:
     theirs = _seed_episodes(ref_files, ref_runs, suite, ref_planners)
     references[suite] = theirs, compare_planners.task_set(suite, ref_planners[0], theirs[0])
-  print(f'training seeds pooled: per task the mean over seeds of {args.planner}, against '
-        f'{args.reference_planner} on the same tasks')
+  reference = _label(ref_planners)
+  print(f'training seeds pooled: per task the mean over seeds of each model\'s planner, '
+        f'against {reference} on the same tasks')
   for spec in args.models:
     name, eq, files = spec.partition('=')
     if not eq or not files:
       raise SystemExit(f'{spec!r}: not NAME=FILE,FILE,...')
     files, planners = _entries(files, args.planner)
+    mine = _label(planners)
     runs = [compare_planners.load(f) for f in files]
     for suite in suites:
       key = compare_planners.suite_metric(suite, args.metric)
@@ -94,10 +102,9 @@ def main(argv=None):
       ref = np.mean([np.asarray(e[key], float) for e in theirs], 0)
       c = metrics.paired_ratio(pooled, ref)
       seeds = ', '.join(f'{e.mean():.3f}' for e in episodes)
-      print(f'{name:<13} {suite:<7} {key:<24} {args.planner} {pooled.mean():.3f} (seed means '
-            f'{seeds}), {args.reference_planner} {ref.mean():.3f}; {args.planner} / '
-            f'{args.reference_planner} = {c["ratio"]:.3f} [{c["ratio_ci"][0]:.3f}, '
-            f'{c["ratio_ci"][1]:.3f}]')
+      print(f'{name:<13} {suite:<7} {key:<24} {mine} {pooled.mean():.3f} (seed means '
+            f'{seeds}), {reference} {ref.mean():.3f}; {mine} / {reference} = '
+            f'{c["ratio"]:.3f} [{c["ratio_ci"][0]:.3f}, {c["ratio_ci"][1]:.3f}]')
 
 
 if __name__ == '__main__':

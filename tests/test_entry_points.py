@@ -103,15 +103,17 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   assert (evals / 'relative_location_error.png').is_file()
   # Their seeds pooled from one file, each entry naming its planner: the same run twice
   # against itself is 1.000; a plain reference file takes --reference_planner beside
-  # them; a planner the file lacks is named.
+  # them, and each line names the planners it compares; a planner the file lacks is named.
   both = f'{evals / "metrics.json"}:greedy@run,{evals / "metrics.json"}:greedy@twin'
   out = pool('--reference', f'{evals / "metrics.json"}:greedy@run', '--suites', 'near',
              f'twins={both}')
   assert out.returncode == 0, out.stderr[-3000:]
   assert out.stdout.splitlines()[1].split(' = ')[1][:5] == '1.000'
   out = pool('--reference', evals / 'metrics.json', '--reference_planner', 'oracle',
-             '--suites', 'near', f'twins={both}')
-  assert out.returncode == 0 and ' = ' in out.stdout.splitlines()[1], out.stderr[-3000:]
+             '--suites', 'near', f'twins={both}', f'oracle={evals / "metrics.json"}:oracle')
+  assert out.returncode == 0, out.stderr[-3000:]
+  lines = out.stdout.splitlines()
+  assert 'greedy / oracle = ' in lines[1] and 'oracle / oracle = 1.000' in lines[2], lines
   out = pool('--reference', evals / 'metrics.json', '--reference_planner', 'oracle',
              '--suites', 'near', f'twins={evals / "metrics.json"}:greedy@nobody')
   assert out.returncode != 0 and "no 'greedy@nobody' on 'near'" in out.stderr.strip().splitlines()[-1]
