@@ -142,7 +142,7 @@ for part in "$@"; do
         kill $monitor; stop_warm; continue
       fi
       if [ ! -f /tmp/gpu$pairs.done ]; then
-        JAX_PLATFORMS=${GENERATE_PLATFORMS:-} PYTHONFAULTHANDLER=1 timeout -s ABRT ${GENERATE_LIMIT:-420} \
+        JAX_PLATFORMS=${GENERATE_PLATFORMS:-${JAX_PLATFORMS:-}} PYTHONFAULTHANDLER=1 timeout -s ABRT ${GENERATE_LIMIT:-420} \
           python3 -u -m poke_jax.experiments.generate \
           --workdir /tmp/gpu$pairs --config=poke_jax/configs/default.py:$variant \
           --config.data.backend=mujoco --config.data.num_pokes=$pairs ${GENERATE_FLAGS:-} > /tmp/generate.log 2>&1

@@ -68,8 +68,7 @@ def main(argv=None):
   parser.add_argument('--reference', required=True,
                       help='The evaluation holding the reference (FILE,FILE,...: one a seed).')
   parser.add_argument('--reference_planner', default='blob',
-                      help='The reference files\' planner where an entry names none; the '
-                      'reference\'s name in the output.')
+                      help='The reference files\' planner where an entry names none.')
   parser.add_argument('--planner', default='greedy',
                       help='The models\' planner where an entry names none.')
   parser.add_argument('--metric', default='relative_location_error')
