@@ -26,8 +26,16 @@ from poke_jax.sim import world as world_lib
 BATCH = 16
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
-jax.config.update('jax_compilation_cache_dir', os.environ.get('JAX_CACHE_DIR', str(ROOT / '.jax_cache')))
+CACHE_DIR = os.environ.get('JAX_CACHE_DIR', str(ROOT / '.jax_cache'))
+jax.config.update('jax_compilation_cache_dir', CACHE_DIR)
 jax.config.update('jax_persistent_cache_min_compile_time_secs', 1.0)
+
+
+def subprocess_env(**variables: str) -> dict[str, str]:
+  """This process's environment, with `variables`, for an entry point run as a
+  subprocess: its persistent compilation cache is the tests' own (CACHE_DIR), so that it
+  reuses the programs that the tests compiled, and theirs."""
+  return dict(os.environ, JAX_COMPILATION_CACHE_DIR=CACHE_DIR, **variables)
 
 
 def tiny_train_config(data_dir, **train):

@@ -1,21 +1,21 @@
 """Entry points: they write what they say, and bad input is a one-line error, exit 1."""
 
 import os
-import pathlib
 import subprocess
 import sys
 
 import cv2
 import pytest
 
+from conftest import ROOT
 from conftest import run_entry_point
+from conftest import subprocess_env
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
 TINY = f'--config={ROOT}/poke_jax/configs/default.py:tiny'
 
 
 def _run(module, *args):
-  env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(ROOT / '.jax_cache'))
+  env = subprocess_env()
   return subprocess.run([sys.executable, '-m', f'poke_jax.experiments.{module}', *args],
                         capture_output=True, text=True, cwd=ROOT, env=env, timeout=900)
 

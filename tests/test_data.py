@@ -1,7 +1,6 @@
 """Poke data synthesis: sampler, labels, backend agreement, the TFDS dataset, bad input."""
 
 import dataclasses
-import os
 import re
 import subprocess
 import sys
@@ -14,6 +13,7 @@ import pytest
 
 from conftest import BATCH, ROOT
 from conftest import run_entry_point
+from conftest import subprocess_env
 from poke_jax import prefetch
 from poke_jax.configs import default
 from poke_jax.data import collect
@@ -299,7 +299,7 @@ def test_generate_unwritable_workdir(tmp_path):
 def test_show_data_writes_pictures(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
   (tmp_path / 'data').symlink_to(data_dir)
-  env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=str(ROOT / '.jax_cache'))
+  env = subprocess_env()
   result = subprocess.run([sys.executable, '-m', 'poke_jax.experiments.show_data', '--workdir',
                            str(tmp_path), '--num_pairs', '6'],
                           capture_output=True, text=True, cwd=ROOT, env=env, timeout=600)
@@ -338,9 +338,7 @@ def test_mjx_generation_sharded_over_four_devices_matches_one(tmp_path):
   differently), which contact dynamics amplify over an episode's pokes."""
   sources = {}
   for devices in (1, 4):
-    env = dict(os.environ, XLA_FLAGS=f'--xla_force_host_platform_device_count={devices}',
-               JAX_COMPILATION_CACHE_DIR=os.environ.get('JAX_CACHE_DIR',
-                                                        str(ROOT / '.jax_cache')))
+    env = subprocess_env(XLA_FLAGS=f'--xla_force_host_platform_device_count={devices}')
     work = tmp_path / f'd{devices}'
     result = subprocess.run(
         [sys.executable, '-m', 'poke_jax.experiments.generate',

@@ -1,7 +1,6 @@
 """The main job and the evaluation entry point, as users run them (tiny config)."""
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -10,13 +9,13 @@ import pytest
 
 from conftest import ROOT
 from conftest import run_entry_point
+from conftest import subprocess_env
 
 TINY = '--config=poke_jax/configs/default.py:tiny'
 
 
 def _run(*args):
-  env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=os.environ.get(
-      'JAX_CACHE_DIR', str(ROOT / '.jax_cache')), JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS='1')
+  env = subprocess_env(JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS='1')
   return subprocess.run([sys.executable, '-m', *args], cwd=ROOT, env=env, capture_output=True,
                         text=True, timeout=1200)
 

@@ -5,13 +5,14 @@ import os
 import nbclient
 import nbformat
 
+from conftest import CACHE_DIR
 from conftest import ROOT
 
 
 def test_notebook_trains_tiny_and_evaluates(tmp_path):
   nb = nbformat.read(ROOT / 'experiments' / 'notebooks' / 'poke_colab.ipynb', as_version=4)
   env = dict(POKE_WORKDIR=str(tmp_path / 'run'), POKE_EPISODES='2',
-             JAX_COMPILATION_CACHE_DIR=os.environ.get('JAX_CACHE_DIR', str(ROOT / '.jax_cache')),
+             JAX_COMPILATION_CACHE_DIR=CACHE_DIR,
              JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS='1')
   old = {k: os.environ.get(k) for k in env}
   os.environ.update(env)  # The kernel inherits this process's environment.

@@ -12,6 +12,7 @@ import orbax.checkpoint as ocp
 import pytest
 
 from conftest import ROOT
+from conftest import subprocess_env
 from conftest import tiny_train_config
 from poke_jax.configs import default
 from poke_jax.data import dataset
@@ -206,9 +207,7 @@ def test_dataset_that_does_not_fit_the_model(tiny_dataset, tmp_path):
 def _train_processes(data_dir, work, devices: int, processes: int = 1):
   """Runs the train entry point (tiny) as `processes` processes of `devices` CPU devices
   each; returns process 0's stdout."""
-  env = dict(os.environ, XLA_FLAGS=f'--xla_force_host_platform_device_count={devices}',
-             JAX_COMPILATION_CACHE_DIR=os.environ.get('JAX_CACHE_DIR',
-                                                      str(ROOT / '.jax_cache')))
+  env = subprocess_env(XLA_FLAGS=f'--xla_force_host_platform_device_count={devices}')
   args = [sys.executable, '-m', 'poke_jax.experiments.train',
           f'--config={ROOT}/poke_jax/configs/default.py:tiny', f'--workdir={work}',
           f'--config.train.data_dir={data_dir}', '--config.data.backend=mujoco',
