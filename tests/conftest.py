@@ -106,11 +106,13 @@ def tiny_dataset(tmp_path_factory):
 
 
 # The two groups of test files that pytest-xdist's two workers run (`--dist loadgroup`,
-# pyproject.toml), about equal in time: closed-loop evaluation, the model, the entry
-# points and the notebook (which run after the evaluation fixture has filled the
-# persistent compilation cache with the episode programs), and the world, data and training.
-CLOSED_LOOP = ('test_planning.py', 'test_model.py', 'test_imports.py', 'test_entry_points.py',
-               'test_cli.py', 'test_notebook.py')
+# pyproject.toml), about equal in time: closed-loop evaluation, the model, rendering, the
+# entry points and the notebook (which run after the evaluation fixture has filled the
+# persistent compilation cache with the episode programs; the rendering tests find the
+# world's programs there, compiled by the other group's first data tests), and the world,
+# physics, data and training.
+CLOSED_LOOP = ('test_planning.py', 'test_model.py', 'test_imports.py', 'test_render.py',
+               'test_entry_points.py', 'test_cli.py', 'test_notebook.py')
 
 
 def pytest_collection_modifyitems(items):
