@@ -1,0 +1,61 @@
+"""Seconds to compile the dataset renderer of each object pool, per batch of worlds.
+
+  python experiments/render_compile.py [--variant gpu] [--pools 0,1] [--batches 834,832,1024] \
+      [--limit 120]
+
+`generate` jits one renderer per pool (`collect.Collector`) for the pool's batch of worlds.
+Each (pool, batch) is lowered and compiled in a fresh process, so that no compilation
+cache or earlier compile helps it, and is ended after --limit seconds: one line each,
+with the seconds or `over LIMIT s`. For compiles that stall on one accelerator and not on
+another.
+"""
+
+import argparse
+import subprocess
+import sys
+import time
+
+_CHILD = '''
+import sys, time
+import jax, jax.numpy as jnp
+from poke_jax.configs import default
+from poke_jax.data import collect
+variant, pool, batch = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+config = default.get_config(variant)
+with config.unlocked():
+  config.data.backend = 'mujoco'
+c = collect.Collector(config, pool, 'mujoco')
+n = c.world.mj_model.ngeom
+keys = jax.random.split(jax.random.key(0), batch)
+args = (jnp.zeros((batch, n, 3)), jnp.broadcast_to(jnp.eye(3), (batch, n, 3, 3)), keys, keys)
+tic = time.perf_counter()
+lowered = c._render.lower(*args)
+low = time.perf_counter() - tic
+lowered.compile()
+print(f'lowered {low:.1f} s, compiled {time.perf_counter() - tic - low:.1f} s, {n} geoms', flush=True)
+'''
+
+
+def main():
+  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+  parser.add_argument('--variant', default='gpu')
+  parser.add_argument('--pools', default='0,1')
+  parser.add_argument('--batches', default='834,832,1024')
+  parser.add_argument('--limit', type=float, default=120.0)
+  args = parser.parse_args()
+  for pool in map(int, args.pools.split(',')):
+    for batch in map(int, args.batches.split(',')):
+      tic = time.perf_counter()
+      try:
+        out = subprocess.run([sys.executable, '-c', _CHILD, args.variant, str(pool), str(batch)],
+                             capture_output=True, text=True, timeout=args.limit)
+        what = (out.stdout.strip().splitlines() or [''])[-1] if out.returncode == 0 else \
+            f'failed: {(out.stderr.strip().splitlines() or [""])[-1]}'
+      except subprocess.TimeoutExpired:
+        what = f'over {args.limit:.0f} s'
+      print(f'pool {pool} batch {batch}: {what} ({time.perf_counter() - tic:.1f} s in all)',
+            flush=True)
+
+
+if __name__ == '__main__':
+  main()
