@@ -4,16 +4,19 @@
       [--limit 120]
 
 `generate` jits one renderer per pool (`collect.Collector`) for the pool's batch of worlds.
-Each (pool, batch) is lowered and compiled in a fresh process, so that no compilation
-cache or earlier compile helps it, and is ended after --limit seconds: one line each,
-with the seconds or `over LIMIT s`. For compiles that stall on one accelerator and not on
-another.
+Each (pool, batch) is lowered and compiled in a fresh process without the persistent
+compilation cache, so that no earlier compile helps it, and is ended after --limit
+seconds: one line each, with the seconds, `over LIMIT s` or the error (exit 1 if a
+compile failed). For compiles that stall on one accelerator and not on another.
 """
 
 import argparse
+import os
 import subprocess
 import sys
 import time
+
+from poke_jax.configs import default
 
 _CHILD = '''
 import sys, time
@@ -36,25 +39,45 @@ print(f'lowered {low:.1f} s, compiled {time.perf_counter() - tic - low:.1f} s, {
 '''
 
 
+def _ints(text: str) -> list[int]:
+  try:
+    values = [int(v) for v in text.split(',')]
+  except ValueError:
+    raise argparse.ArgumentTypeError(f'{text!r} is not a comma-separated list of integers')
+  if min(values) < 0:
+    raise argparse.ArgumentTypeError(f'{text!r} has a negative value')
+  return values
+
+
 def main():
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument('--variant', default='gpu')
-  parser.add_argument('--pools', default='0,1')
-  parser.add_argument('--batches', default='834,832,1024')
+  parser.add_argument('--pools', type=_ints, default='0,1')
+  parser.add_argument('--batches', type=_ints, default='834,832,1024')
   parser.add_argument('--limit', type=float, default=120.0)
   args = parser.parse_args()
-  for pool in map(int, args.pools.split(',')):
-    for batch in map(int, args.batches.split(',')):
+  try:
+    default.get_config(args.variant)
+  except ValueError as e:
+    parser.error(str(e))
+  if min(args.batches) < 1:
+    parser.error(f'--batches: a batch of worlds has at least 1 world, not {min(args.batches)}')
+  failed = False
+  env = {k: v for k, v in os.environ.items() if k != 'JAX_COMPILATION_CACHE_DIR'}
+  for pool in args.pools:
+    for batch in args.batches:
       tic = time.perf_counter()
       try:
         out = subprocess.run([sys.executable, '-c', _CHILD, args.variant, str(pool), str(batch)],
-                             capture_output=True, text=True, timeout=args.limit)
+                             capture_output=True, text=True, timeout=args.limit, env=env)
         what = (out.stdout.strip().splitlines() or [''])[-1] if out.returncode == 0 else \
             f'failed: {(out.stderr.strip().splitlines() or [""])[-1]}'
+        failed |= out.returncode != 0
       except subprocess.TimeoutExpired:
         what = f'over {args.limit:.0f} s'
       print(f'pool {pool} batch {batch}: {what} ({time.perf_counter() - tic:.1f} s in all)',
             flush=True)
+  sys.exit(1 if failed else 0)
 
 
 if __name__ == '__main__':
