@@ -72,8 +72,9 @@ for part in "$@"; do
         | grep -E 'variant|samples_per_s|mfu';;
     poker) # A learned poker at the paper's scale: $PAIRS pokes (default the gpu variant's
       # 100K) generated with the C engine on the host's cores (rendered on the GPU; on an H200
-      # on the host's cores too), then the runs of $POKER (experiments/sweep.py syntax) of $VARIANT (default gpu; tiny for a
-      # dry run on a CPU), each with the seeds $SEEDS (default 0); then, unless $EVALUATE is
+      # on the host's cores too), then the runs of $POKER (experiments/sweep.py syntax) of
+      # $VARIANT (default gpu; tiny for a dry run on a CPU), each with the seeds $SEEDS
+      # (default 0); then, unless $EVALUATE is
       # '' (train only: a later call on the same machine evaluates the finished runs, whose
       # training then resumes at its end), all runs evaluated together in closed loop
       # (`evaluate --workdirs`: the same tasks and compiled programs) on the suites of
