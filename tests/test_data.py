@@ -4,6 +4,7 @@ import dataclasses
 import re
 import subprocess
 import sys
+import tempfile
 
 import cv2
 import jax
@@ -229,15 +230,19 @@ def test_dataset_pairs_chain_and_no_pokes(tiny_dataset):
     assert m[0] and np.all(e['object_id'][m] >= 0) and np.all(e['object_id'][~m] == -1)
 
 
-def test_same_config_same_dataset_and_no_rebuild(tiny_dataset, tmp_path):
+def test_same_config_same_dataset_and_no_rebuild(tiny_dataset, tmp_path, monkeypatch):
   config, data_dir, _ = tiny_dataset
-  dataset.generate(config, tmp_path)
-  a, b = dataset.load(data_dir)['validation'], dataset.load(tmp_path)['validation']
+  scratch, again = tmp_path / 'scratch', tmp_path / 'data'
+  scratch.mkdir()
+  monkeypatch.setattr(tempfile, 'tempdir', str(scratch))   # The process's temporary dir.
+  dataset.generate(config, again)
+  assert not list(scratch.iterdir())   # The build leaves nothing behind there.
+  a, b = dataset.load(data_dir)['validation'], dataset.load(again)['validation']
   assert len(a) == len(b)
   for i in range(len(a)):
     for key in a[i]:
       np.testing.assert_array_equal(a[i][key], b[i][key], err_msg=key)
-  assert 'already complete' in dataset.generate(config, tmp_path)
+  assert 'already complete' in dataset.generate(config, again)
 
 
 def test_different_config_is_refused(tiny_dataset):

@@ -190,10 +190,15 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
     super().__init__(file_format='array_record', **kwargs)
 
   def _info(self) -> tfds.core.DatasetInfo:
-    return self.dataset_info_from_configs(
+    info = self.dataset_info_from_configs(
         features=features(self._poke_config),
         metadata=tfds.core.MetadataDict(config=config_fingerprint(self._poke_config)),
         description=__doc__)
+    # A builder of a dataset not yet built looks for TFDS's published metadata of its name
+    # (`initialize_from_bucket`), which a poke dataset never has, and leaves an empty
+    # temporary directory behind each time; there is nothing to look for.
+    info.initialize_from_bucket = lambda: None
+    return info
 
   def _split_generators(self, dl_manager):
     del dl_manager
