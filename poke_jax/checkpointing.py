@@ -79,10 +79,16 @@ def _path(keys) -> str:
 
 def _stored(manager: ocp.CheckpointManager, step: int):
   """Checkpoint `step`'s stored tree of array metadata (read before any array), or None."""
+  # The item's handler reads the tree's metadata alone; a checkpointer would also look for
+  # the step's metadata file in the item's directory, where a manager never writes it, and
+  # warn on every restore that it is missing.
+  handler = ocp.StandardCheckpointHandler()
   try:
-    stored = ocp.StandardCheckpointer().metadata(manager.directory / str(step) / 'default')
+    stored = handler.metadata(manager.directory / str(step) / 'default')
   except Exception:  # pylint: disable=broad-except  (no metadata: restore decides)
     return None
+  finally:
+    handler.close()
   return getattr(stored, 'item_metadata', stored)
 
 

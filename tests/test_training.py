@@ -1,6 +1,7 @@
 """Training: a short real run, bitwise resume, data parallelism, and bad input."""
 
 import json
+import logging
 import os
 import socket
 import subprocess
@@ -31,7 +32,7 @@ def _params(workdir):
   return restored['params']
 
 
-def test_short_run_logs_checkpoints_and_evaluates(tiny_dataset, tmp_path):
+def test_short_run_logs_checkpoints_and_evaluates(tiny_dataset, tmp_path, caplog):
   _, data_dir, _ = tiny_dataset
   # Validation every 2 steps on the whole split, as the final one reads it: every
   # candidate for the kept best parameters is in metrics.jsonl.
@@ -60,10 +61,11 @@ def test_short_run_logs_checkpoints_and_evaluates(tiny_dataset, tmp_path):
   assert best['step'] == min(val, key=val.get) and best['metric'] == 'loss'
   assert best['value'] == pytest.approx(min(val.values()), rel=1e-6)
   assert summary['best']['step'] == best['step']
-  params, step = checkpoints.load_params(config, tmp_path)
-  assert step == best['step']
-  latest, latest_step = checkpoints.load_params(config, tmp_path, which='latest')
-  assert latest_step == 6
+  with caplog.at_level(logging.WARNING):
+    params, step = checkpoints.load_params(config, tmp_path)
+    latest, latest_step = checkpoints.load_params(config, tmp_path, which='latest')
+  assert step == best['step'] and latest_step == 6
+  assert not [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
   kept, _ = checkpoints.load_params(config, tmp_path, step=best['step'], which='latest')
   for x, y in zip(jax.tree_util.tree_leaves(params), jax.tree_util.tree_leaves(kept)):
     np.testing.assert_array_equal(x, y)
