@@ -38,7 +38,10 @@ for part in "$@"; do
   echo "== $part"
   case $part in
     train) for v in paper default; do bench --only train --config=poke_jax/configs/default.py:$v; done;;
-    eval) bench --only eval --batch 1024 --repeats 2;;
+    eval) bench --only eval --batch 1024 --repeats 2
+      # The episodes' physics on MuJoCo Warp's kernels too, where warp-lang has come.
+      python3 -c 'import warp' 2> /dev/null \
+        && bench --only eval --batch 1024 --repeats 2 --config.eval.mjx_impl=warp;;
     world) bench --only world --batch 4096 --pool 0;;
     data) for worlds in ${WORLDS:-8192}; do
         bench --only data --batch $worlds --repeats 1 --backends mjx --sizes 64

@@ -19,6 +19,7 @@ from poke_jax.planning import planners
 from poke_jax.planning import tasks as tasks_lib
 from poke_jax.sim import actions
 from poke_jax.sim import geometry
+from poke_jax.sim import mjx_impl
 from poke_jax.sim import world as world_lib
 from poke_jax.training import trainer
 
@@ -244,6 +245,44 @@ def test_single_poke_suite_allows_one_poke(eval_config):
     traj = episodes.run(world, name, eval_config, params, tasks)
     assert np.all(traj['num_pokes'] <= 1), name
   assert np.all(traj['num_pokes'] == 1)     # blob pokes near goals: they are over 1 cm off.
+
+
+@pytest.mark.slow
+def test_episodes_on_warp_kernels_agree_with_jax_kernels(eval_config):
+  """The closed loop on MuJoCo Warp's kernels (`eval.mjx_impl`, run here on the CPU): the
+  same tasks, the same greedy episodes within float rounding, the oracle reaching its goals;
+  the physics of both agree within the backends' agreement tests, not bit for bit."""
+  config = eval_config.copy_and_resolve_references()
+  config.eval.mjx_impl = 'warp'
+  world, tasks = runner.suite_tasks(config, 'near', 2)
+  jax_world, jax_tasks = runner.suite_tasks(eval_config, 'near', 2)
+  assert world.impl == 'warp' and jax_world.impl == 'jax'
+  for a, b in zip(jax.tree_util.tree_leaves(tasks), jax.tree_util.tree_leaves(jax_tasks)):
+    np.testing.assert_array_equal(a, b)
+  params = planners.dummy_params(config)
+  runs = {name: (episodes.run(world, name, config, params, tasks),
+                 episodes.run(jax_world, name, eval_config, params, jax_tasks))
+          for name in ('greedy', 'oracle', 'blob')}
+  for warp_traj, jax_traj in runs.values():
+    for key in ('start_pos', 'goal_pos'):
+      np.testing.assert_allclose(warp_traj[key], jax_traj[key], atol=1e-4)
+  np.testing.assert_allclose(runs['greedy'][0]['final_pos'], runs['greedy'][1]['final_pos'],
+                             atol=1e-3)
+  oracle = runs['oracle'][0]
+  distance = lambda t, at: np.linalg.norm(t[at][:, :2] - t['goal_pos'][:, :2], axis=-1)
+  assert np.all(distance(oracle, 'final_pos') < 0.2 * distance(oracle, 'start_pos'))
+  assert np.all(runs['blob'][0]['num_pokes'] >= 1)
+
+
+def test_unknown_or_missing_mjx_kernels_are_refused(eval_config, monkeypatch):
+  config = eval_config.copy_and_resolve_references()
+  config.eval.mjx_impl = 'cuda'
+  with pytest.raises(ValueError, match="eval.mjx_impl='cuda'"):
+    runner.validate(config, ('near',), ('greedy',))
+  config.eval.mjx_impl = 'warp'
+  monkeypatch.setattr(mjx_impl, 'warp_installed', lambda: False)
+  with pytest.raises(ValueError, match='warp'):
+    runner.validate(config, ('near',), ('greedy',))
 
 
 def test_stop_probability_outside_the_unit_interval_is_refused(eval_config):

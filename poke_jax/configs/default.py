@@ -207,6 +207,11 @@ def eval_config() -> ml_collections.ConfigDict:
       # is at least this: 1/2, the more likely of poking and not (`most_likely_length`).
       stop_probability=0.5,
       filmstrips=2,                 # Episodes drawn per suite and planner.
+      # MJX's kernels for the episodes' physics: 'jax' (any device), 'warp' (MuJoCo Warp's,
+      # which need warp-lang; on a CUDA GPU) or 'auto' (warp where it can run, else jax).
+      # The task sets are the same for both; their physics agree within the backends'
+      # agreement tests, not bit for bit.
+      mjx_impl='jax',
       # An optional short evaluation ending `python -m poke_jax.experiments.train` (0
       # episodes: none, the default: its XLA compiles alone take about 2 minutes on 2 CPU
       # cores, and `evaluate` does it in full).

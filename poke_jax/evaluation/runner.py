@@ -32,6 +32,7 @@ from poke_jax.planning import episodes
 from poke_jax.planning import planners as planners_lib
 from poke_jax.planning import tasks as tasks_lib
 from poke_jax.sim import geometry
+from poke_jax.sim import mjx_impl
 from poke_jax.sim import world as world_lib
 from poke_jax.sim import worlds
 
@@ -41,9 +42,10 @@ _WORLDS: dict = {}
 def suite_world(config, suite: str, pool: int = 0) -> world_lib.PokeWorld:
   """The compiled world of object pool `pool` of a suite's objects, shared per process."""
   sim = tasks_lib.suite_sim_config(config.sim, suite)
-  key = (sim.to_json(), config.render.to_json(), pool)
+  impl = mjx_impl.resolve_impl(config.eval.get('mjx_impl', 'jax'))
+  key = (sim.to_json(), config.render.to_json(), pool, impl)
   if key not in _WORLDS:
-    _WORLDS[key] = worlds.make(sim, config.render, pool)
+    _WORLDS[key] = worlds.make(sim, config.render, pool, impl)
   return _WORLDS[key]
 
 
@@ -107,6 +109,11 @@ def validate(config, suites: Sequence[str], planners: Sequence[str]) -> None:
   if config.eval.max_pokes <= 0:
     raise ValueError(f'eval.max_pokes={config.eval.max_pokes} must be positive')
   symmetry.check(config.eval.get('symmetry', 'none'), config, 'eval.symmetry')
+  impl = config.eval.get('mjx_impl', 'jax')
+  if impl not in ('auto',) + mjx_impl.IMPLS:
+    raise ValueError(f"eval.mjx_impl={impl!r}: choose 'auto', 'jax' or 'warp'")
+  if impl == 'warp' and not mjx_impl.warp_installed():
+    raise ValueError("eval.mjx_impl='warp' needs MuJoCo Warp's kernels: pip install -e '.[warp]'")
 
 
 def _threads(num_pools: int) -> int:

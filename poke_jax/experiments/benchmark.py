@@ -11,7 +11,8 @@ train: training samples/s and model FLOPs utilization of `train_step`.
 write: TFDS writes of dataset pairs/s (`--batch` canned pairs of each `--sizes` image
 size through the dataset builder, no physics): what `generate` adds to synthesis.
 eval: closed-loop episodes/s of the `greedy` planner and the blob baseline (`--batch`
-episodes of up to `eval.max_pokes` pokes, `episodes.run`) on `near` tasks.
+episodes of up to `eval.max_pokes` pokes, `episodes.run`) on `near` tasks, their physics
+on the MJX kernels of `eval.mjx_impl` (`--config.eval.mjx_impl=warp`: MuJoCo Warp's).
 Compile time is reported separately and excluded from the rates.
 """
 
@@ -157,7 +158,8 @@ def benchmark_eval(config, batch: int, repeats: int, planner: str = 'greedy') ->
     traj = episodes.run(world, planner, config, params, tasks, seed=r + 1)
   seconds = (time.perf_counter() - start) / repeats
   pokes = float(traj['num_pokes'].mean())
-  return {'planner': planner, 'episodes': batch, 'max_pokes': config.eval.max_pokes,
+  return {'planner': planner, 'mjx_impl': world.impl, 'episodes': batch,
+          'max_pokes': config.eval.max_pokes,
           'pokes per episode': pokes, 'first_call_s incl. compile': first,
           'seconds_per_batch': seconds, 'episodes_per_s': batch / seconds,
           'pokes_per_s': batch * pokes / seconds}

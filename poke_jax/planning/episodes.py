@@ -50,7 +50,7 @@ def physics(world: world_lib.PokeWorld) -> dict:
   if id(world) not in _PHYSICS:
     def observe(states, target):
       pos, quat = tasks_lib.target_pose(world, states, target)
-      return dict(frame=jax.vmap(world.render)(states), pos=pos, quat=quat)
+      return dict(frame=world.render_batch(states), pos=pos, quat=quat)
 
     def begin(tasks):
       start, goal_rgb, goal_pos, goal_quat = tasks_lib.start_and_goal(world, tasks)
@@ -77,12 +77,16 @@ def act_fn(world: world_lib.PokeWorld, config):
   if key not in _ACT:
     fns = tuple(planners_lib.make_planner(n, world, config) for n in planners_lib.JITTED)
 
-    def plan(params, state, frame, goal_rgb, target, goal_pos, missed, key, which):
+    def plan_one(params, state, frame, goal_rgb, target, goal_pos, missed, key, which):
       obs = planners_lib.Observation(frame=frame, goal_rgb=goal_rgb, state=state,
                                      target=target, goal_pos=goal_pos, missed=missed)
       return jax.lax.switch(which, fns, params, obs, key)
 
-    _ACT[key] = (world, jax.jit(jax.vmap(plan, (None, 0, 0, 0, 0, 0, 0, 0, None))))
+    def plan(params, states, *rest):
+      return jax.vmap(plan_one, (None, 0, 0, 0, 0, 0, 0, 0, None))(
+          params, world.per_world(states), *rest)
+
+    _ACT[key] = (world, jax.jit(plan))
   return _ACT[key][1]
 
 

@@ -253,7 +253,8 @@ def make_planner(name: str, world: world_lib.PokeWorld,
 # how the parameters were trained and how an evaluation is run and scored.
 _NOT_PLANNING = dict(model=('fwd_weight', 'dropout'),
                      eval=('suites', 'planners', 'num_episodes', 'pools', 'seed',
-                           'success_distance', 'blob_stop', 'filmstrips', 'after_training'))
+                           'success_distance', 'blob_stop', 'filmstrips', 'after_training',
+                           'mjx_impl'))
 
 
 def planning_key(config: ml_collections.ConfigDict) -> str:

@@ -146,20 +146,25 @@ def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
 
 def start_and_goal(world: world_lib.PokeWorld, tasks: Task):
   """Simulated initial states of a batch of tasks [B], their goal images [B, H, W, 3] and
-  the targets' settled goal poses: both scenes of every task settle in one `place_batch`
-  of 2B worlds, so that the program holds one copy of the physics, stepped as a batch
-  (tracing a `vmap` of its while loop takes over twice as long)."""
-  b = tasks.mask.shape[0]
-  both = world.place_batch(*(jnp.concatenate([x, y]) for x, y in (
-      (tasks.mask, tasks.mask), (tasks.xy, tasks.goal_xy), (tasks.yaw, tasks.goal_yaw))))
-  start, goal = (jax.tree_util.tree_map(lambda x, s=s: x[s], both)
-                 for s in (slice(None, b), slice(b, None)))
+  the targets' settled goal poses: with MJX's JAX kernels both scenes of every task settle
+  in one `place_batch` of 2B worlds, so that the program holds one copy of the physics,
+  stepped as a batch (tracing a `vmap` of its while loop takes over twice as long); with
+  Warp's, whose batches share contact buffers, in two batches of B."""
+  if world.impl == 'jax':
+    b = tasks.mask.shape[0]
+    both = world.place_batch(*(jnp.concatenate([x, y]) for x, y in (
+        (tasks.mask, tasks.mask), (tasks.xy, tasks.goal_xy), (tasks.yaw, tasks.goal_yaw))))
+    start, goal = (jax.tree_util.tree_map(lambda x, s=s: x[s], both)
+                   for s in (slice(None, b), slice(b, None)))
+  else:   # Warp's contact buffers, shared by a batch's worlds, do not split: two batches.
+    start = world.place_batch(tasks.mask, tasks.xy, tasks.yaw)
+    goal = world.place_batch(tasks.mask, tasks.goal_xy, tasks.goal_yaw)
   pos, quat = target_pose(world, goal, tasks.target)
-  return start, jax.vmap(world.render)(goal).rgb, pos, quat
+  return start, world.render_batch(goal).rgb, pos, quat
 
 
 def target_pose(world: world_lib.PokeWorld, states, target: jax.Array):
   """Centre of mass [B, 3] and wxyz quaternion [B, 4] of each world's object `target` [B]."""
-  pos, quat = jax.vmap(world.object_pose)(states)
+  pos, quat = jax.vmap(world.pose_from_qpos)(states.data.qpos)
   rows = jnp.arange(target.shape[0])
   return pos[rows, target], quat[rows, target]

@@ -23,11 +23,16 @@ from mujoco import mjx
 IMPLS = ('jax', 'warp')
 
 
-def warp_available() -> bool:
-  """Whether MJX's Warp implementation can run here (warp-lang installed, a CUDA GPU)."""
+def warp_installed() -> bool:
+  """Whether MuJoCo Warp's kernels are installed (warp-lang); they run on a CPU too, slowly."""
   # pylint: disable-next=g-import-not-at-top
   from mujoco.mjx import warp as mjx_warp
-  return mjx_warp.WARP_INSTALLED and jax.default_backend() == 'gpu'
+  return bool(mjx_warp.WARP_INSTALLED)
+
+
+def warp_available() -> bool:
+  """Whether MJX's Warp implementation can run here fast (warp-lang installed, a CUDA GPU)."""
+  return warp_installed() and jax.default_backend() == 'gpu'
 
 
 def resolve_impl(impl: str) -> str:

@@ -342,6 +342,19 @@ class PokeWorld:
     data, steps = self._simulate(data, busy, drive)
     return State(data=self._kinematics(data), object_mask=mask, num_steps=steps)
 
+  def per_world(self, states: State) -> State:
+    """A batch's states without what MJX's implementation keeps beside the public fields
+    (`Data._impl`: with Warp's kernels, the contact buffers that a batch's worlds share), so
+    that a per-world function that reads positions (a planner, `object_pose`) maps over the
+    batch with `vmap`, for either implementation. The JAX kernels' states are unchanged."""
+    if self.impl == 'jax':
+      return states
+    return states.replace(data=states.data.replace(_impl=None))
+
+  def render_batch(self, states: State) -> render_lib.Frame:
+    """`render` of every world of a batch (either implementation)."""
+    return jax.vmap(self.renderer)(states.data.geom_xpos, states.data.geom_xmat)
+
   def select(self, cond: jax.Array, a: State, b: State) -> State:
     """Per world of a batch: `a` where cond [B] holds, else `b`."""
     return where(cond, a, b, State(data=self._shared(a.data), object_mask=False,
