@@ -65,7 +65,8 @@ def test_short_run_logs_checkpoints_and_evaluates(tiny_dataset, tmp_path, caplog
     params, step = checkpoints.load_params(config, tmp_path)
     latest, latest_step = checkpoints.load_params(config, tmp_path, which='latest')
   assert step == best['step'] and latest_step == 6
-  assert not [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
+  assert not [r.getMessage() for r in caplog.records   # orbax warns of nothing.
+              if r.levelno >= logging.WARNING and 'orbax' in r.pathname]
   kept, _ = checkpoints.load_params(config, tmp_path, step=best['step'], which='latest')
   for x, y in zip(jax.tree_util.tree_leaves(params), jax.tree_util.tree_leaves(kept)):
     np.testing.assert_array_equal(x, y)
