@@ -35,7 +35,9 @@ tic = time.perf_counter()
 lowered = c._render.lower(*args)
 low = time.perf_counter() - tic
 lowered.compile()
-print(f'lowered {low:.1f} s, compiled {time.perf_counter() - tic - low:.1f} s, {n} geoms', flush=True)
+m = c.world.mj_model
+print(f'lowered {low:.1f} s, compiled {time.perf_counter() - tic - low:.1f} s, {n} geoms '
+      f'({int((m.geom_type == 7).sum())} mesh geoms, {m.nmeshface} triangles)', flush=True)
 '''
 
 
