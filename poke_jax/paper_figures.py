@@ -1,7 +1,8 @@
 """The paper's arena findings (its Figure 5a and 5b), measured with seeds and intervals.
 
 (a) `single`, nearby goals and one poke, scored by pose error: the paper finds both the
-    inverse and the joint model more accurate than the blob baseline;
+    inverse and the joint model more accurate than the blob baseline; the start's pose
+    error stands beside them (`NO_POKE`: what not poking scores on the same tasks);
 (b) `far`, goals several training pokes away, scored by relative location error: the
     paper finds the joint model ahead of the inverse model and about level with blob.
 The project's own columns: `forward_search` (planning with the forward model) beside
@@ -42,6 +43,7 @@ FIGURES = {
                  'relative location error, an obstacle on the way'),
 }
 SUMMARY_FILE = 'paper_figures.json'
+NO_POKE = 'no poke (the start)'   # Figure 5a's reference column: the start's pose error.
 
 
 def run_name(model: str, seed: int) -> str:
@@ -53,11 +55,19 @@ def _values(by_planner: dict, label: str, metric: str) -> np.ndarray | None:
   return None if r is None else np.asarray(r['episodes'][metric], np.float64)
 
 
+
 def columns(by_planner: dict, metric: str, seeds: Sequence[int], planners: Sequence[str],
             baselines: Sequence[str]) -> dict:
   """{column: values}: [S, T] for each (planner, model) evaluated for every seed, [1, T]
-  for each baseline evaluated; columns without results are left out."""
+  for each baseline evaluated, and for pose error `NO_POKE` [1, T], the start's (every
+  planner's episodes hold it, as the tasks are the same); columns without results are
+  left out."""
   out = {}
+  if metric == 'pose_error_deg':
+    start = [r['episodes']['initial_pose_error_deg'] for r in by_planner.values()
+             if 'initial_pose_error_deg' in r.get('episodes', {})]
+    if start:
+      out[NO_POKE] = np.asarray(start[0], np.float64)[None]
   for name in baselines:
     v = _values(by_planner, name, metric)
     if v is not None:
@@ -72,7 +82,8 @@ def columns(by_planner: dict, metric: str, seeds: Sequence[int], planners: Seque
 
 
 def claims(suite: str, cols: dict) -> list[dict]:
-  """The paper's claims (and the project's forward-search one) that `cols` can test."""
+  """The paper's claims (and the project's: forward search against greedy, and on
+  `single` a poke against none) that `cols` can test."""
   out = []
   def add(text, better, worse, kind):
     if better in cols and worse in cols:
@@ -82,6 +93,9 @@ def claims(suite: str, cols: dict) -> list[dict]:
     for model in studies.MODELS:
       add(f'the {model} model turns objects more accurately than blob (paper: yes)',
           f'greedy {model}', 'blob', 'lower')
+    for model in studies.MODELS:
+      add(f'the {model} model\'s poke ends nearer the goal\'s heading than no poke',
+          f'greedy {model}', NO_POKE, 'lower')
   elif suite == 'far':
     add('the joint model ends closer than the inverse model (paper: yes)',
         'greedy joint', 'greedy inverse', 'lower')

@@ -94,6 +94,27 @@ def test_paper_figures_compare_seeds_of_both_models_with_blob_on_the_same_tasks(
   assert 'for greedy@joint_s1 on 1 of the tasks' in paper_figures.markdown(rep)
 
 
+def test_single_poke_figure_stands_the_start_beside_the_planners():
+  """Figure 5a's columns hold the start's pose error as `NO_POKE`, and its claims ask of
+  each model whether its poke ends nearer the goal's heading than none."""
+  def result(pose, start):
+    return dict(episodes=dict(pose_error_deg=pose, initial_pose_error_deg=start,
+                              relative_location_error=[0.5, 0.5, 0.5]))
+  start = [10.0, 20.0, 30.0]
+  by_planner = {'blob': result([12.0, 18.0, 40.0], start),
+                **{f'greedy@{m}_s{s}': result([5.0, 10.0, 15.0], start)
+                   for m in ('joint', 'inverse') for s in (0, 1)}}
+  cols = paper_figures.columns(by_planner, 'pose_error_deg', (0, 1), ('greedy',), ('blob',))
+  assert list(cols) == [paper_figures.NO_POKE, 'blob', 'greedy joint', 'greedy inverse']
+  np.testing.assert_array_equal(cols[paper_figures.NO_POKE], [start])
+  found = {c['worse']: c for c in paper_figures.claims('single', cols)
+           if c['better'] == 'greedy joint'}
+  assert set(found) == {'blob', paper_figures.NO_POKE}
+  assert found[paper_figures.NO_POKE]['difference'] == pytest.approx(10.0)
+  assert paper_figures.NO_POKE not in paper_figures.columns(
+      by_planner, 'relative_location_error', (0, 1), ('greedy',), ('blob',))
+
+
 def test_suites_are_seeded_and_shaped(eval_config):
   world = runner.suite_world(eval_config, 'near')
   a = tasks_lib.make_suite(world, 'near', 3, seed=1, max_poke=0.12)
@@ -135,6 +156,10 @@ def test_metrics_and_pictures_are_written(evaluation):
       for m in metrics.METRICS:
         assert set(r[m]) == {'mean', 'mean_ci', 'median', 'median_ci'}
         assert np.isfinite(r[m]['mean']) and len(r['episodes'][m]) == 2
+      # Every planner starts from the same scenes: the start's pose error is the tasks'.
+      assert (r['episodes']['initial_pose_error_deg']
+              == suite['random']['episodes']['initial_pose_error_deg'])
+      assert r['initial_pose_error_deg']['mean'] >= 0
       names = r['episodes']['object']
       assert sum(o['num_episodes'] for o in r['per_object'].values()) == 2
       assert set(r['per_object']) == set(names)
@@ -155,14 +180,18 @@ def test_metrics_fold_axes():
   traj = dict(goal_pos=np.zeros((2, 3)), start_pos=np.array([[0.1, 0, 0], [0.2, 0, 0]]),
               final_pos=np.array([[0.01, 0, 0], [0.2, 0, 0]]), num_pokes=np.array([3, 10]),
               goal_quat=np.tile([1.0, 0, 0, 0], (2, 1)), budget=np.array([10, 10]),
-              final_quat=np.array([[0.0, 0, 0, 1.0], [np.cos(0.4), 0, 0, np.sin(0.4)]]))
+              final_quat=np.array([[0.0, 0, 0, 1.0], [np.cos(0.4), 0, 0, np.sin(0.4)]]),
+              start_quat=np.array([[np.cos(0.1), 0, 0, np.sin(0.1)], [1.0, 0, 0, 0]]))
   m = metrics.episode_metrics(traj, np.array([True, False]), 0.03)
   np.testing.assert_allclose(m['relative_location_error'], [0.1, 1.0])
   np.testing.assert_allclose(m['pose_error_deg'], [0.0, 90 - np.degrees(0.8)], atol=1e-4)
+  # The start's heading error folds the same way: 11.5 deg off, and level with the goal.
+  np.testing.assert_allclose(m['initial_pose_error_deg'], [np.degrees(0.2), 0.0], atol=1e-4)
   np.testing.assert_allclose(m['success_rate'], [1.0, 0.0])
   np.testing.assert_allclose(m['stopped'], [1.0, 0.0])
   summary = metrics.summarize(m, ['cube', 'can'])
   assert summary['stopped_when_solved'] == dict(rate=1.0, solved=1)
+  assert summary['initial_pose_error_deg']['mean'] == pytest.approx(np.degrees(0.1), abs=1e-4)
   assert summary['diverged'] == 0
   # An episode ended early by diverged physics did not stop by itself.
   m = metrics.episode_metrics(dict(traj, diverged=np.array([True, False])),

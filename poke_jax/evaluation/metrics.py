@@ -4,6 +4,10 @@ relative_location_error: final distance of the object to its goal / initial dist
 pose_error_deg: angle between the object's major axes in the final and goal states:
   headings are compared modulo 180 deg (an axis has no direction) and modulo 90 deg for
   footprints without a long axis (squares; for round objects the figure means little).
+initial_pose_error_deg (summarized apart from METRICS): the same angle at the start, before
+  any poke: what a planner that never pokes would score, the reference of a pose error
+  after one poke (`single`'s goals turn the object by up to 30 deg, so a poke that moves
+  the object without turning it as the goal shows can end further off than none).
 num_pokes: pokes executed. success: final distance below `eval.success_distance`.
 stopped: the planner stopped by itself, before its poke budget ran out.
 diverged (counted, not summarized): episodes ended by a poke whose physics diverged (a
@@ -35,6 +39,15 @@ def _yaw(quat: np.ndarray) -> np.ndarray:
   return rotations.yaw_from_quat(np.asarray(quat))
 
 
+def heading_error_deg(quat: np.ndarray, goal_quat: np.ndarray,
+                      long_axis: np.ndarray) -> np.ndarray:
+  """Angle (deg) between the major axes of poses `quat` and `goal_quat` [B, 4]: modulo
+  180 deg, or 90 deg where `long_axis` [B] is False."""
+  period = np.where(long_axis, np.pi, np.pi / 2)
+  diff = np.mod(_yaw(quat) - _yaw(goal_quat), period)
+  return np.degrees(np.minimum(diff, period - diff))
+
+
 def episode_metrics(traj: dict, long_axis: np.ndarray, success_distance: float) -> dict:
   """Per-episode metric arrays [B] of trajectories (see `episodes.run`); `long_axis` [B]
   says whether each target has a major axis (else headings fold modulo 90 deg). A planner
@@ -43,9 +56,7 @@ def episode_metrics(traj: dict, long_axis: np.ndarray, success_distance: float) 
   goal = traj['goal_pos'][:, :2]
   initial = np.linalg.norm(traj['start_pos'][:, :2] - goal, axis=-1)
   final = np.linalg.norm(traj['final_pos'][:, :2] - goal, axis=-1)
-  period = np.where(long_axis, np.pi, np.pi / 2)
-  diff = np.mod(_yaw(traj['final_quat']) - _yaw(traj['goal_quat']), period)
-  pose = np.degrees(np.minimum(diff, period - diff))
+  pose = heading_error_deg(traj['final_quat'], traj['goal_quat'], long_axis)
   pokes = np.asarray(traj['num_pokes'], np.float64)
   budget = np.asarray(traj['budget'], np.float64)
   diverged = np.asarray(traj.get('diverged', np.zeros(len(pokes), bool)), bool)
@@ -54,6 +65,8 @@ def episode_metrics(traj: dict, long_axis: np.ndarray, success_distance: float) 
               success_rate=(final < success_distance).astype(np.float64),
               stopped=((pokes < budget) & ~diverged).astype(np.float64),
               diverged=diverged, final_distance=final, initial_distance=initial,
+              **({} if 'start_quat' not in traj else dict(initial_pose_error_deg=
+                  heading_error_deg(traj['start_quat'], traj['goal_quat'], long_axis))),
               **({} if 'positions' not in traj else dict(distance_curve=np.linalg.norm(
                   traj['positions'][..., :2] - goal[:, None], axis=-1))))
 
@@ -80,9 +93,12 @@ def describe(values: np.ndarray) -> dict:
 def summarize(per_episode: dict, objects: Sequence[str] | None = None) -> dict:
   """Every metric's `describe`, the episode count, the histogram of pokes used, how often
   the planner stopped by itself among the episodes it solved, the episodes whose physics
-  diverged (`diverged`, a count), and (with `objects` [B],
-  each episode's target name) a per-object breakdown of means and medians."""
+  diverged (`diverged`, a count), the start's pose error (`initial_pose_error_deg`,
+  where the episodes say it), and (with `objects` [B], each episode's target name) a
+  per-object breakdown of means and medians."""
   out = {k: describe(per_episode[k]) for k in METRICS}
+  if 'initial_pose_error_deg' in per_episode:
+    out['initial_pose_error_deg'] = describe(per_episode['initial_pose_error_deg'])
   n = len(per_episode['num_pokes'])
   out['num_episodes'] = int(n)
   out['diverged'] = int(np.sum(per_episode.get('diverged', 0)))

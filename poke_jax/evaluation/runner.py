@@ -213,7 +213,8 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
       summary = metrics_lib.summarize(per_episode, objects)
       summary['episodes'] = dict(object=objects.tolist(), **{
           k: np.asarray(per_episode[k]).tolist()
-          for k in metrics_lib.METRICS + ('diverged', 'distance_curve')})
+          for k in metrics_lib.METRICS + ('initial_pose_error_deg', 'diverged',
+                                          'distance_curve')})
       results[suite][planner] = summary
       trajectories[suite, planner] = (suite_parts[0][0], traj)
       if verbose:
@@ -221,7 +222,8 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
         rel = r['relative_location_error']
         print(f'{suite:<12} {planner:<15} relative location error mean {rel["mean"]:.3f} '
               f'[{rel["mean_ci"][0]:.3f}, {rel["mean_ci"][1]:.3f}] median {rel["median"]:.3f}, '
-              f'pose error {r["pose_error_deg"]["mean"]:.1f} deg, pokes '
+              f'pose error {r["pose_error_deg"]["mean"]:.1f} deg (start '
+              f'{r["initial_pose_error_deg"]["mean"]:.1f}), pokes '
               f'{r["num_pokes"]["mean"]:.1f}, success {r["success_rate"]["mean"]:.2f}, '
               f'stopped {r["stopped"]["mean"]:.2f}'
               + (f', physics diverged on {r["diverged"]}' if r['diverged'] else ''), flush=True)
