@@ -11,7 +11,8 @@
 # torch (experiments/torch_compare.py: the paper model's step in PyTorch, in the image,
 # between JAX's with model.pool=slices and =window), poker (the gpu variant's runs of $POKER
 # on 100K pokes, evaluated in closed loop beside blob and random), framing (camera framing
-# and image size: validation accuracy per head at the main job's scale).
+# and image size: validation accuracy per head at the main job's scale), pipeline (the
+# pipeline command on $VARIANT, default paper: generate, train, evaluate, timed).
 # MJX's Warp kernels (data.mjx_impl=auto picks them on a GPU) need warp-lang, which travels
 # in two parts over two calls to one warm machine (experiments/pack_warp.sh; carry
 # [".whl", ".wparts/0"] first, then [".wparts/1"]): the parts gather in /tmp/wparts and
@@ -219,6 +220,23 @@ for part in "$@"; do
           "${cam}_$size:render.camera=$cam,render.height=$size,render.width=$size,model.encoder.conv1_kernel=$kernel,model.encoder.conv1_stride=$stride" \
           2>&1 | grep '^{' | tee -a "$out/framing.jsonl"
       done;;
+    pipeline) # `python -m poke_jax.experiments.pipeline` on $VARIANT (default paper) with the
+      # flags of $PIPELINE_FLAGS, in /tmp/pipeline_$VARIANT: a later call on the same machine
+      # finds the dataset made and resumes the training where it stopped. The summary
+      # (pipeline.json, pipeline.md), metrics.jsonl and eval/metrics.json go to $OUT as
+      # each stage ends; the whole log to $OUT/pipeline.log.
+      out=${OUT:-/tmp}; dir=/tmp/pipeline_${VARIANT:-paper}
+      export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
+      (while sleep 30; do cp $dir/metrics.jsonl "$out/" 2>/dev/null; done) &
+      copier=$!
+      python3 -u -m poke_jax.experiments.pipeline --workdir $dir \
+        --config=poke_jax/configs/default.py:${VARIANT:-paper} ${PIPELINE_FLAGS:-} \
+        > "$out/pipeline.log" 2>&1
+      echo "pipeline exit $?"
+      kill $copier
+      for f in pipeline.json pipeline.md metrics.jsonl; do cp $dir/$f "$out/" 2>/dev/null; done
+      cp $dir/eval/metrics.json "$out/pipeline_eval.json" 2>/dev/null
+      filter < "$out/pipeline.log" | tail -40;;
     generate) python3 -m poke_jax.experiments.generate --workdir /tmp/gen --config.data.backend=mjx \
         --config.data.num_pokes=100000 --config.data.batch_size=8192 2>&1 | tail -2 | filter;;
   esac

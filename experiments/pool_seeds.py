@@ -15,6 +15,10 @@ planners are greedy@RUN):
 
   python experiments/pool_seeds.py --reference EVAL/metrics.json \
       joint=EVAL/metrics.json:greedy@joint_s0,EVAL/metrics.json:greedy@joint_s1
+
+--reference_metric takes the reference's values from another per-episode field: with
+initial_pose_error_deg, the models' pose error after their poke is compared with the
+start's on the same tasks (what not poking scores).
 """
 
 import argparse
@@ -72,6 +76,9 @@ def main(argv=None):
   parser.add_argument('--planner', default='greedy',
                       help='The models\' planner where an entry names none.')
   parser.add_argument('--metric', default='relative_location_error')
+  parser.add_argument('--reference_metric', default='',
+                      help="The reference's per-episode field, where not the models' metric "
+                           '(initial_pose_error_deg: the start\'s pose error).')
   parser.add_argument('--suites', default='near,far,single')
   args = parser.parse_args(argv)
   suites = args.suites.split(',')
@@ -82,7 +89,12 @@ def main(argv=None):
   for suite in suites:
     theirs = _seed_episodes(ref_files, ref_runs, suite, ref_planners)
     references[suite] = theirs, compare_planners.task_set(suite, ref_planners[0], theirs[0])
-  reference = _label(ref_planners)
+  reference = _label(ref_planners) + (f' ({args.reference_metric})' if args.reference_metric
+                                      else '')
+  for suite in suites:
+    for e in references[suite][0]:
+      if args.reference_metric and args.reference_metric not in e:
+        raise SystemExit(f'{args.reference}: {suite} episodes hold no {args.reference_metric!r}')
   print(f'training seeds pooled: per task the mean over seeds of each model\'s planner, '
         f'against {reference} on the same tasks')
   for spec in args.models:
@@ -98,7 +110,7 @@ def main(argv=None):
       episodes = [np.asarray(e[key], float) for e in _seed_episodes(
           files, runs, suite, planners, tasks, ref_files[0])]
       pooled = np.mean(episodes, 0)
-      ref = np.mean([np.asarray(e[key], float) for e in theirs], 0)
+      ref = np.mean([np.asarray(e[args.reference_metric or key], float) for e in theirs], 0)
       c = metrics.paired_ratio(pooled, ref)
       seeds = ', '.join(f'{e.mean():.3f}' for e in episodes)
       print(f'{name:<13} {suite:<7} {key:<24} {mine} {pooled.mean():.3f} (seed means '

@@ -43,7 +43,7 @@ FIGURES = {
                  'relative location error, an obstacle on the way'),
 }
 SUMMARY_FILE = 'paper_figures.json'
-NO_POKE = 'no poke (the start)'   # Figure 5a's reference column: the start's pose error.
+NO_POKE = 'no poke'   # Figure 5a's reference column: the start's pose error.
 
 
 def run_name(model: str, seed: int) -> str:

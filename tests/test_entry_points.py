@@ -5,6 +5,7 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from conftest import ROOT
@@ -82,6 +83,22 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
              'greedy', '--suites', 'near,far', f'same={metrics_json},{metrics_json}')
   assert out.returncode == 0, out.stderr[-3000:]
   assert [l.split(' = ')[1][:5] for l in out.stdout.splitlines()[1:]] == ['0.500'] * 2
+  # Pose error after the pokes against the start's, on the same tasks; an evaluation
+  # without the start's is named.
+  out = pool('--reference', metrics_json, '--reference_planner', 'greedy', '--metric',
+             'pose_error_deg', '--reference_metric', 'initial_pose_error_deg', '--suites',
+             'near', f'same={metrics_json}')
+  assert out.returncode == 0, out.stderr[-3000:]
+  episodes = json.loads(metrics_json.read_text())['near']['greedy']['episodes']
+  ratio = np.mean(episodes['pose_error_deg']) / np.mean(episodes['initial_pose_error_deg'])
+  assert float(out.stdout.splitlines()[1].split(' = ')[1][:5]) == pytest.approx(ratio, abs=1e-3)
+  del greedy_only['near']['greedy']['episodes']['initial_pose_error_deg']
+  (tmp_path / 'greedy.json').write_text(json.dumps(greedy_only))
+  out = pool('--reference', tmp_path / 'greedy.json', '--reference_planner', 'greedy',
+             '--reference_metric', 'initial_pose_error_deg', '--suites', 'near',
+             f'same={metrics_json}')
+  assert out.returncode != 0
+  assert "near episodes hold no 'initial_pose_error_deg'" in out.stderr.strip().splitlines()[-1]
   out = pool('--reference', f'{metrics_json},{tmp_path / "moved.json"}', '--reference_planner',
              'greedy', '--suites', 'far', f'same={metrics_json}')
   assert out.returncode != 0
