@@ -5,7 +5,8 @@
 
 For every suite and every other planner: the ratio of its mean to the reference's, with
 a paired bootstrap 95% interval over tasks (`metrics.paired_ratio`), and on how many
-tasks it ends below the reference. The `single` suite is compared on pose error. With
+tasks it ends below the reference. The `single` suite is compared on pose error, and
+every planner there also with not poking (`initial_pose_error_deg`, the start's). With
 --against, the reference of every planner is the same planner in another evaluation of
 the same tasks (two models, say, evaluated apart), which must match task for task; where
 the evaluation lacks the --reference planner and the other has it, every planner is also
@@ -100,6 +101,11 @@ def main():
       if planner != args.reference:
         print_ratio(suite, metric, f'{planner} / {args.reference}', r['episodes'][metric],
                     reference)
+    if suite == 'single':   # One poke against none: the start's pose error, the same tasks.
+      for planner, r in by_planner.items():
+        if 'initial_pose_error_deg' in r['episodes']:
+          print_ratio(suite, metric, f'{planner} / no poke', r['episodes'][metric],
+                      r['episodes']['initial_pose_error_deg'])
 
 
 if __name__ == '__main__':

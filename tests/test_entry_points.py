@@ -68,6 +68,11 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   own = [l.split(' = ')[1] for l in compare(metrics_json).stdout.splitlines()
          if 'greedy / blob' in l]
   assert len(across) == 2 and across == own
+  # On `single` every planner also against not poking: the start's pose error.
+  single = {'single': json.loads(metrics_json.read_text())['near']}
+  (tmp_path / 'single.json').write_text(json.dumps(single))
+  lines = compare(tmp_path / 'single.json').stdout.splitlines()
+  assert [l.split()[2] for l in lines if '/ no poke = ' in l] == list(single['single']), lines
   # Seeds pooled task by task, the reference pooled too; a reference seed of other tasks
   # is refused.
   pool = lambda *a: subprocess.run(
