@@ -5,8 +5,9 @@
 
 For every suite and every other planner: the ratio of its mean to the reference's, with
 a paired bootstrap 95% interval over tasks (`metrics.paired_ratio`), and on how many
-tasks it ends below the reference. The `single` suite is compared on pose error, and
-every planner there also with not poking (`initial_pose_error_deg`, the start's). With
+tasks it ends below the reference. The one-poke suites (`single`, `poked`) are compared
+on pose error, and every planner there also with not poking (`initial_pose_error_deg`,
+the start's). With
 --against, the reference of every planner is the same planner in another evaluation of
 the same tasks (two models, say, evaluated apart), which must match task for task; where
 the evaluation lacks the --reference planner and the other has it, every planner is also
@@ -37,7 +38,7 @@ def print_ratio(suite: str, metric: str, label: str, values, reference) -> None:
 
 
 def suite_metric(suite: str, metric: str) -> str:
-  return 'pose_error_deg' if suite == 'single' else metric
+  return 'pose_error_deg' if suite in metrics.POSE_SUITES else metric
 
 
 def task_set(suite: str, planner: str, episodes: dict) -> tuple:
@@ -101,7 +102,7 @@ def main():
       if planner != args.reference:
         print_ratio(suite, metric, f'{planner} / {args.reference}', r['episodes'][metric],
                     reference)
-    if suite == 'single':   # One poke against none: the start's pose error, the same tasks.
+    if suite in metrics.POSE_SUITES:   # One poke against none: the start's pose error.
       for planner, r in by_planner.items():
         if 'initial_pose_error_deg' in r['episodes']:
           print_ratio(suite, metric, f'{planner} / no poke', r['episodes'][metric],

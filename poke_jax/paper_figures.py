@@ -2,7 +2,8 @@
 
 (a) `single`, nearby goals and one poke, scored by pose error: the paper finds both the
     inverse and the joint model more accurate than the blob baseline; the start's pose
-    error stands beside them (`NO_POKE`: what not poking scores on the same tasks);
+    error stands beside them (`NO_POKE`: what not poking scores on the same tasks); on
+    `poked`, the same protocol with goals a poke reached (`planning/tasks.py`), likewise;
 (b) `far`, goals several training pokes away, scored by relative location error: the
     paper finds the joint model ahead of the inverse model and about level with blob.
 The project's own columns: `forward_search` (planning with the forward model) beside
@@ -30,6 +31,7 @@ import numpy as np
 from poke_jax import studies
 from poke_jax import viz
 from poke_jax.evaluation import figures
+from poke_jax.evaluation import metrics
 from poke_jax.evaluation import runner
 
 SUITES = ('single', 'far', 'obstacle')
@@ -38,6 +40,8 @@ BASELINES = ('blob',)
 # Per suite: its figure's name, the metric and what the paper says of it.
 FIGURES = {
     'single': ('fig5a', 'pose_error_deg', 'pose error after one poke (deg)'),
+    'poked': ('fig5a_poked', 'pose_error_deg',
+              'pose error after one poke, goals a poke reached (deg)'),
     'far': ('fig5b', 'relative_location_error', 'relative location error, far goals'),
     'obstacle': ('obstacle', 'relative_location_error',
                  'relative location error, an obstacle on the way'),
@@ -89,7 +93,7 @@ def claims(suite: str, cols: dict) -> list[dict]:
     if better in cols and worse in cols:
       out.append(dict(claim=text, better=better, worse=worse,
                       **studies.compare(cols[better], cols[worse], kind)))
-  if suite == 'single':
+  if suite in metrics.POSE_SUITES:
     for model in studies.MODELS:
       add(f'the {model} model turns objects more accurately than blob (paper: yes)',
           f'greedy {model}', 'blob', 'lower')

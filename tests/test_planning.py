@@ -276,6 +276,30 @@ def test_single_poke_suite_allows_one_poke(eval_config):
   assert np.all(traj['num_pokes'] == 1)     # blob pokes near goals: they are over 1 cm off.
 
 
+def test_poked_goals_are_where_a_poke_left_the_target(eval_config):
+  """`poked` tasks are seeded, allow one poke and move one long-axis target, which stands
+  3 to 8 cm from its start in the settled goal scene, upright; the other objects keep their
+  places. The plane world, which has no finger, is refused before any work."""
+  world = runner.suite_world(eval_config, 'poked')
+  tasks = tasks_lib.make_suite(world, 'poked', 2, seed=0, max_poke=0.12)
+  again = tasks_lib.make_suite(world, 'poked', 2, seed=0, max_poke=0.12)
+  for x, y in zip(jax.tree_util.tree_leaves(tasks), jax.tree_util.tree_leaves(again)):
+    np.testing.assert_array_equal(x, y)
+  target = np.asarray(tasks.target)
+  assert np.all(np.asarray(tasks.budget) == 1)
+  assert np.all(geometry.elongation(world)[target] > 1.5)
+  moved = np.any(np.asarray(tasks.goal_xy) != np.asarray(tasks.xy), -1)
+  np.testing.assert_array_equal(moved, np.eye(world.num_slots, dtype=bool)[target])
+  traj = episodes.run(world, 'random', eval_config, planners.dummy_params(eval_config), tasks)
+  assert np.all(traj['num_pokes'] <= 1)
+  shift = np.linalg.norm(traj['goal_pos'][:, :2] - traj['start_pos'][:, :2], axis=-1)
+  assert np.all((shift > 0.025) & (shift < 0.085)), shift
+  w, x, y, z = np.asarray(traj['goal_quat']).T
+  assert np.all(1 - 2 * (x * x + y * y) > np.cos(np.radians(15)))
+  with pytest.raises(ValueError, match="'poked' makes its goals with the arena's finger"):
+    runner.validate(default.get_config('sim2d_cpu'), ('poked',), ('greedy',))
+
+
 @pytest.mark.slow
 def test_episodes_on_warp_kernels_agree_with_jax_kernels(eval_config):
   """The closed loop on MuJoCo Warp's kernels (`eval.mjx_impl`, run here on the CPU): the

@@ -180,7 +180,7 @@ def train_config() -> ml_collections.ConfigDict:
 def eval_config() -> ml_collections.ConfigDict:
   """Closed-loop evaluation (`python -m poke_jax.experiments.evaluate`)."""
   return ml_collections.ConfigDict(dict(
-      suites=('near', 'far', 'single', 'pose', 'novel', 'distractors', 'obstacle'),
+      suites=('near', 'far', 'single', 'poked', 'pose', 'novel', 'distractors', 'obstacle'),
       checkpoint='best',            # 'best' (WORKDIR/best, where training kept one) or 'latest'.
       planners=('greedy', 'forward_search', 'blob', 'random', 'oracle'),
       num_episodes=64,              # Tasks per suite (the same for every planner).

@@ -32,6 +32,7 @@ from poke_jax.sim import rotations
 
 METRICS = ('relative_location_error', 'pose_error_deg', 'num_pokes', 'success_rate',
            'stopped')
+POSE_SUITES = ('single', 'poked')   # The one-poke suites, scored by pose error.
 BOOTSTRAP_SAMPLES = 2000
 
 

@@ -33,6 +33,7 @@ from poke_jax.planning import planners as planners_lib
 from poke_jax.planning import tasks as tasks_lib
 from poke_jax.sim import geometry
 from poke_jax.sim import mjx_impl
+from poke_jax.sim import scene
 from poke_jax.sim import world as world_lib
 from poke_jax.sim import worlds
 
@@ -103,6 +104,9 @@ def validate(config, suites: Sequence[str], planners: Sequence[str]) -> None:
   for s in suites:
     tasks_lib.suite_sim_config(config.sim, s)   # Raises on unknown suites.
     suite_pools(config, s)
+    if s == 'poked' and scene.world_kind(config.sim) != 'arena':
+      raise ValueError(f"eval suite 'poked' makes its goals with the arena's finger, which "
+                       f'sim.world={scene.world_kind(config.sim)!r} has not')
   for p in planners:
     if p not in planners_lib.PLANNERS:
       raise ValueError(f'unknown planner {p!r}: choose from {", ".join(planners_lib.PLANNERS)}')

@@ -10,7 +10,11 @@ A suite is a fixed-seed batch of `Task`s, so that every planner sees the same ta
                40 cm away (the room the two objects need, and up to 5 cm more, where
                that room exceeds 35 cm);
   single:      the paper's single-poke protocol (its Figure 5a): `near` goals for objects
-               with a long axis, one poke allowed, scored by the pose error.
+               with a long axis, one poke allowed, scored by the pose error;
+  poked:       the same protocol with goals a poke has reached: the goal is where one
+               random poke at the target (on the C engine) left it, moved 3 to 8 cm, upright,
+               with every other object within 1 cm of its place, so that the goal's
+               heading is one a poke can give (`single`'s shift and turn are drawn apart).
 Initial and goal states are simulated (objects dropped and settled), and the goal pose
 used for scoring is the settled one. Each task carries its poke budget (1 for `single`,
 else `eval.max_pokes`).
@@ -24,11 +28,17 @@ import ml_collections
 import numpy as np
 from flax import struct
 
+from poke_jax.sim import cpu_physics
 from poke_jax.sim import geometry
+from poke_jax.sim import rotations
 from poke_jax.sim import world as world_lib
 
-SUITES = ('near', 'far', 'pose', 'novel', 'distractors', 'obstacle', 'single')
-SINGLE_POKE = ('single',)   # Suites that allow one poke whatever eval.max_pokes says.
+SUITES = ('near', 'far', 'pose', 'novel', 'distractors', 'obstacle', 'single', 'poked')
+SINGLE_POKE = ('single', 'poked')   # Suites that allow one poke whatever eval.max_pokes says.
+POKED_SHIFT = (0.03, 0.08)   # How far the goal's poke moved the target (m), as `near`'s goals.
+POKED_OTHERS = 0.01          # How far it may have moved any other object (m).
+POKED_TILT = 10.0            # The most the target may lean after it (deg): `place` stands
+                             # objects upright.
 
 
 @struct.dataclass
@@ -75,6 +85,8 @@ def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
     raise ValueError(f'number of tasks {num} must be positive')
   cfg = world.config
   budget = 1 if suite in SINGLE_POKE else max_pokes
+  if suite == 'poked':
+    return _stack(_poked(world, num, seed))
   rng = np.random.default_rng([seed, SUITES.index(suite), world.pool])
   radius = np.asarray(world.object_radius, np.float64)
   long_axis = geometry.elongation(world) > 1.5
@@ -83,8 +95,7 @@ def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
   tasks = []
   batch = 0
   while len(tasks) < num:
-    keys = jax.random.split(jax.random.fold_in(
-        jax.random.key(seed * 1000 + SUITES.index(suite) * 97 + batch), world.pool), 256)
+    keys = _scene_keys(seed, suite, world.pool, batch)
     batch += 1
     if batch > 40:
       raise ValueError(f'could not lay out {num} {suite!r} tasks in this arena')
@@ -138,10 +149,88 @@ def make_suite(world: world_lib.PokeWorld, suite: str, num: int, seed: int,
       goal_yaw[slot] = yaw[slot] + turn
       tasks.append(Task(mask=mask, xy=xy, yaw=yaw, goal_xy=goal_xy, goal_yaw=goal_yaw,
                         target=np.int32(slot), budget=np.int32(budget)))
+  return _stack(tasks)
+
+
+def _stack(tasks: list[Task]) -> Task:
+  """One batched `Task` of host-side tasks (float64 layouts as float32)."""
   stacked = jax.tree_util.tree_map(lambda *x: np.stack(x), *tasks)
   return jax.tree_util.tree_map(
       lambda x: jnp.asarray(x, jnp.float32) if x.dtype == np.float64 else jnp.asarray(x),
       stacked)
+
+
+def _scene_keys(seed: int, suite: str, pool: int, batch: int) -> jax.Array:
+  return jax.random.split(jax.random.fold_in(
+      jax.random.key(seed * 1000 + SUITES.index(suite) * 97 + batch), pool), 256)
+
+
+def _poked(world: world_lib.PokeWorld, num: int, seed: int) -> list[Task]:
+  """`num` `poked` tasks: scenes as `single`'s (a target with a long axis), each poked
+  once at the target (p within 60% of its footprint radius of its centre, theta and length
+  uniform, as `actions.random_poke_on` draws them) on MuJoCo's C engine, kept where the
+  target moved `POKED_SHIFT`, stayed upright within `POKED_TILT` and clear of the walls
+  and the others, and no other object moved `POKED_OTHERS`. The goal layout is the
+  target's settled position and heading after the poke; the start is the layout
+  before it. The engine steps each world alone, so the tasks do not depend on its threads.
+  """
+  cfg = world.config
+  if world.POKE != 'finger':
+    raise ValueError(f"the 'poked' suite pokes with the arena's finger; "
+                     f'{type(world).__name__} has none')
+  physics = cpu_physics.CpuPhysics(world)
+  rng = np.random.default_rng([seed, SUITES.index('poked'), world.pool])
+  radius = np.asarray(world.object_radius, np.float64)
+  long_axis = geometry.elongation(world) > 1.5
+  margin = cfg.spawn_margin
+  lo, hi = (float(v) for v in cfg.poke_length)
+  body = np.asarray(world.qpos_adr)[:, None] + np.arange(7)     # [N, 7] each slot's qpos
+  sample = jax.jit(jax.vmap(world.sample_scene))
+  tasks = []
+  for batch in range(40):
+    masks, xys, yaws = (np.asarray(a, np.float64) for a in sample(
+        _scene_keys(seed, 'poked', world.pool, batch)))
+    masks = masks.astype(bool)
+    slots = np.array([rng.choice(np.nonzero(m & long_axis)[0]) if np.any(m & long_axis)
+                      else -1 for m in masks])
+    keep = slots >= 0
+    masks, xys, yaws, slots = masks[keep], xys[keep], yaws[keep], slots[keep]
+    if not len(slots):
+      continue
+    rows = np.arange(len(slots))
+    before = physics.place(masks, xys, yaws)
+    pos, _ = physics.object_pose(before)
+    reach = 0.6 * radius[slots] * np.sqrt(rng.uniform(size=len(slots)))
+    angle = rng.uniform(0, 2 * np.pi, len(slots))
+    p = pos[rows, slots, :2] + reach[:, None] * np.stack([np.cos(angle), np.sin(angle)], -1)
+    action = np.concatenate([p, rng.uniform(0, 2 * np.pi, (len(slots), 1)),
+                             rng.uniform(lo, hi, (len(slots), 1))], -1)
+    after = physics.poke(before, action)
+    pos_after, _ = physics.object_pose(after)
+    shift = np.linalg.norm(pos_after[..., :2] - pos[..., :2], axis=-1)     # [B, N]
+    qpos = after.qpos[rows[:, None], body[slots]]                           # [B, 7]
+    w, x, y, z = qpos[:, 3:].T
+    lean = np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
+    for i, slot in enumerate(slots):
+      if len(tasks) == num:
+        return tasks
+      others = masks[i].copy()
+      others[slot] = False
+      goal = qpos[i, :2]
+      limit = cfg.arena_half - radius[slot] - margin
+      if (not POKED_SHIFT[0] <= shift[i, slot] <= POKED_SHIFT[1]
+          or np.any(shift[i][others] > POKED_OTHERS) or lean[i] > POKED_TILT
+          or np.any(np.abs(goal) > limit)
+          or not _clear(xys[i], radius, masks[i], slot, goal, margin)):
+        continue
+      goal_xy, goal_yaw = xys[i].copy(), yaws[i].copy()
+      goal_xy[slot] = goal
+      goal_yaw[slot] = rotations.yaw_from_quat(qpos[i, 3:])
+      tasks.append(Task(mask=masks[i], xy=xys[i], yaw=yaws[i], goal_xy=goal_xy,
+                        goal_yaw=goal_yaw, target=np.int32(slot), budget=np.int32(1)))
+    if len(tasks) == num:
+      return tasks
+  raise ValueError(f"could not lay out {num} 'poked' tasks in this arena")
 
 
 def start_and_goal(world: world_lib.PokeWorld, tasks: Task):
