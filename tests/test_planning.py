@@ -294,7 +294,7 @@ def test_poked_goals_are_where_a_poke_left_the_target(eval_config):
   assert np.all(traj['num_pokes'] <= 1)
   shift = np.linalg.norm(traj['goal_pos'][:, :2] - traj['start_pos'][:, :2], axis=-1)
   assert np.all((shift > 0.025) & (shift < 0.085)), shift
-  w, x, y, z = np.asarray(traj['goal_quat']).T
+  x, y = np.asarray(traj['goal_quat'])[:, 1:3].T
   assert np.all(1 - 2 * (x * x + y * y) > np.cos(np.radians(15)))
   with pytest.raises(ValueError, match="'poked' makes its goals with the arena's finger"):
     runner.validate(default.get_config('sim2d_cpu'), ('poked',), ('greedy',))

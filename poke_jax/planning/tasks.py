@@ -209,7 +209,7 @@ def _poked(world: world_lib.PokeWorld, num: int, seed: int) -> list[Task]:
     pos_after, _ = physics.object_pose(after)
     shift = np.linalg.norm(pos_after[..., :2] - pos[..., :2], axis=-1)     # [B, N]
     qpos = after.qpos[rows[:, None], body[slots]]                           # [B, 7]
-    w, x, y, z = qpos[:, 3:].T
+    x, y = qpos[:, 4], qpos[:, 5]      # The body's z axis leans by arccos(1 - 2 (x² + y²)).
     lean = np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
     for i, slot in enumerate(slots):
       if len(tasks) == num:
