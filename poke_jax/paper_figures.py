@@ -59,7 +59,6 @@ def _values(by_planner: dict, label: str, metric: str) -> np.ndarray | None:
   return None if r is None else np.asarray(r['episodes'][metric], np.float64)
 
 
-
 def columns(by_planner: dict, metric: str, seeds: Sequence[int], planners: Sequence[str],
             baselines: Sequence[str]) -> dict:
   """{column: values}: [S, T] for each (planner, model) evaluated for every seed, [1, T]

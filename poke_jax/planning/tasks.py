@@ -16,8 +16,8 @@ A suite is a fixed-seed batch of `Task`s, so that every planner sees the same ta
                with every other object within 1 cm of its place, so that the goal's
                heading is one a poke can give (`single`'s shift and turn are drawn apart).
 Initial and goal states are simulated (objects dropped and settled), and the goal pose
-used for scoring is the settled one. Each task carries its poke budget (1 for `single`,
-else `eval.max_pokes`).
+used for scoring is the settled one. Each task carries its poke budget (1 for `single`
+and `poked`, else `eval.max_pokes`).
 """
 
 from __future__ import annotations
