@@ -115,12 +115,18 @@ def test_single_poke_figure_stands_the_start_beside_the_planners():
       by_planner, 'relative_location_error', (0, 1), ('greedy',), ('blob',))
 
 
-def test_suites_are_seeded_and_shaped(eval_config):
-  world = runner.suite_world(eval_config, 'near')
-  a = tasks_lib.make_suite(world, 'near', 3, seed=1, max_poke=0.12)
-  b = tasks_lib.make_suite(world, 'near', 3, seed=1, max_poke=0.12)
+def _seeded_suite(world, suite: str, num: int, seed: int) -> tasks_lib.Task:
+  """`num` tasks of `suite`, laid out twice: the same tasks, leaf by leaf."""
+  a = tasks_lib.make_suite(world, suite, num, seed=seed, max_poke=0.12)
+  b = tasks_lib.make_suite(world, suite, num, seed=seed, max_poke=0.12)
   for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
     np.testing.assert_array_equal(x, y)
+  return a
+
+
+def test_suites_are_seeded_and_shaped(eval_config):
+  world = runner.suite_world(eval_config, 'near')
+  a = _seeded_suite(world, 'near', 3, seed=1)
   t = np.asarray(a.target)
   shift = np.linalg.norm(np.asarray(a.goal_xy)[np.arange(3), t] - np.asarray(a.xy)[np.arange(3), t],
                          axis=-1)
@@ -281,10 +287,7 @@ def test_poked_goals_are_where_a_poke_left_the_target(eval_config):
   3 to 8 cm from its start in the settled goal scene, upright; the other objects keep their
   places. The plane world, which has no finger, is refused before any work."""
   world = runner.suite_world(eval_config, 'poked')
-  tasks = tasks_lib.make_suite(world, 'poked', 2, seed=0, max_poke=0.12)
-  again = tasks_lib.make_suite(world, 'poked', 2, seed=0, max_poke=0.12)
-  for x, y in zip(jax.tree_util.tree_leaves(tasks), jax.tree_util.tree_leaves(again)):
-    np.testing.assert_array_equal(x, y)
+  tasks = _seeded_suite(world, 'poked', 2, seed=0)
   target = np.asarray(tasks.target)
   assert np.all(np.asarray(tasks.budget) == 1)
   assert np.all(geometry.elongation(world)[target] > 1.5)
