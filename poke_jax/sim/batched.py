@@ -37,11 +37,8 @@ def jitted(world: world_lib.PokeWorld) -> dict[str, Callable]:
     pos, _ = pose(state)
     return jax.vmap(actions.random_poke_on, (None, 0, 0, 0))(world, state.object_mask, pos, keys)
 
-  def render(state):
-    return jax.vmap(world.renderer)(state.data.geom_xpos, state.data.geom_xmat)
-
   return dict(reset=reset, place=place,
-              poke=jax.jit(world.poke_batch), render=jax.jit(render),
+              poke=jax.jit(world.poke_batch), render=jax.jit(world.render_batch),
               random_pokes=jax.jit(random_pokes), pose=jax.jit(pose))
 
 
