@@ -168,7 +168,8 @@ for part in "$@"; do
       # Runs trained to the end by an earlier call on the same machine are kept ($runs.trained).
       start=$SECONDS
       seeds=$(echo ${SEEDS:-0} | tr , " ")
-      share=$(python3 -c "print(round(0.8 / $(echo $seeds | wc -w), 3))")
+      # $MEM_SHARE (default 0.8): the share of the GPU's memory the seeds' processes divide.
+      share=$(python3 -c "print(round(${MEM_SHARE:-0.8} / $(echo $seeds | wc -w), 3))")
       trained="${POKER:-joint} ${SEEDS:-0}"
       # The runs' workdirs (sweep.py names them NAME_sSEED), comma-separated.
       dirs=$(for spec in ${POKER:-joint}; do for s in $seeds; do
@@ -220,20 +221,53 @@ for part in "$@"; do
           "${cam}_$size:render.camera=$cam,render.height=$size,render.width=$size,model.encoder.conv1_kernel=$kernel,model.encoder.conv1_stride=$stride" \
           2>&1 | grep '^{' | tee -a "$out/framing.jsonl"
       done;;
-    pipeline) # `python -m poke_jax.experiments.pipeline` on $VARIANT (default paper) with the
-      # flags of $PIPELINE_FLAGS, in /tmp/pipeline_$VARIANT: a later call on the same machine
+    pipeline) # `python -m poke_jax.experiments.pipeline` on $PIPELINE_VARIANT (default $VARIANT,
+      # else paper) with the flags of $PIPELINE_FLAGS, in /tmp/pipeline_VARIANT: a later call on the same machine
       # finds the dataset made and resumes the training where it stopped. The summary
       # (pipeline.json, pipeline.md), metrics.jsonl and eval/metrics.json go to $OUT as
-      # each stage ends; the whole log to $OUT/pipeline.log.
-      out=${OUT:-/tmp}; dir=/tmp/pipeline_${VARIANT:-paper}
+      # each stage ends; the whole log to $OUT/pipeline.log. $PIPELINE_MEM caps the
+      # pipeline's share of the GPU's memory (XLA_PYTHON_CLIENT_MEM_FRACTION). With $WARM
+      # set, a second process compiles the evaluation's programs into the persistent cache
+      # meanwhile, as the poker part's warm-up does: a run of the same config and flags
+      # trained for one step on $WARM_PAIRS (default 4,096) pairs of its own, evaluated on
+      # the same suites, planners and tasks (logs in $OUT/pipeline_warm_{train,eval}.log).
+      # Wall times in $OUT/pipeline_times.txt.
+      out=${OUT:-/tmp}; variant=${PIPELINE_VARIANT:-${VARIANT:-paper}}; dir=/tmp/pipeline_$variant
       export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
-      (while sleep 30; do cp $dir/metrics.jsonl "$out/" 2>/dev/null; done) &
+      start=$SECONDS; warm=
+      if [ -n "${WARM:-}" ] && [ ! -f /tmp/warm_pipeline_$variant.done ]; then
+        wdir=/tmp/warm_pipeline_$variant; rm -rf $wdir
+        (XLA_PYTHON_CLIENT_MEM_FRACTION=0.1 python3 -m poke_jax.experiments.train --workdir $wdir \
+           --config=poke_jax/configs/default.py:$variant ${PIPELINE_FLAGS:-} \
+           --config.data.num_pokes=${WARM_PAIRS:-4096} --config.data.num_threads=2 \
+           --config.train.num_steps=1 --config.train.eval_batch_size=8 --config.train.eval_batches=1 \
+           --config.eval.after_training.num_episodes=0 > "$out/pipeline_warm_train.log" 2>&1 \
+           && XLA_PYTHON_CLIENT_MEM_FRACTION=0.15 python3 -m poke_jax.experiments.evaluate \
+           --workdir $wdir --out $wdir/eval --config=poke_jax/configs/default.py:$variant \
+           ${PIPELINE_FLAGS:-} --config.eval.checkpoint=latest > "$out/pipeline_warm_eval.log" 2>&1 \
+           && touch /tmp/warm_pipeline_$variant.done
+         echo "warm-up exit $?: $((SECONDS - start)) s after the part began") >> "$out/pipeline_times.txt" &
+        warm=$!
+      fi
+      # With $WAIT_FOR set, the pipeline starts once that file exists (or process $WAIT_PID
+      # has ended): experiments/device_together.sh runs it beside another part so.
+      while [ -n "${WAIT_FOR:-}" ] && [ ! -f "$WAIT_FOR" ] && kill -0 ${WAIT_PID:-0} 2> /dev/null; do
+        sleep 5
+      done
+      echo "pipeline starts: $((SECONDS - start)) s after the part began" >> "$out/pipeline_times.txt"
+      (while sleep 30; do cp $dir/metrics.jsonl "$out/" 2>/dev/null
+        cp $dir/pipeline.json "$out/" 2>/dev/null
+        echo "$(date +%T) $(uptime | sed 's/.*load/load/')" \
+          "$(nvidia-smi --query-gpu=utilization.gpu,memory.used --format=csv,noheader 2>/dev/null)" \
+          "$(du -sm $dir/data 2>/dev/null | cut -f1) MB data" >> "$out/pipeline_monitor.txt"
+      done) &
       copier=$!
-      python3 -u -m poke_jax.experiments.pipeline --workdir $dir \
-        --config=poke_jax/configs/default.py:${VARIANT:-paper} ${PIPELINE_FLAGS:-} \
+      ${PIPELINE_MEM:+env XLA_PYTHON_CLIENT_MEM_FRACTION=$PIPELINE_MEM} python3 -u -m poke_jax.experiments.pipeline --workdir $dir \
+        --config=poke_jax/configs/default.py:$variant ${PIPELINE_FLAGS:-} \
         > "$out/pipeline.log" 2>&1
-      echo "pipeline exit $?"
+      echo "pipeline exit $?: $((SECONDS - start)) s" | tee -a "$out/pipeline_times.txt"
       kill $copier
+      [ -n "$warm" ] && { pkill -P $warm; kill $warm; } 2> /dev/null
       for f in pipeline.json pipeline.md metrics.jsonl; do cp $dir/$f "$out/" 2>/dev/null; done
       cp $dir/eval/metrics.json "$out/pipeline_eval.json" 2>/dev/null
       filter < "$out/pipeline.log" | tail -40;;
