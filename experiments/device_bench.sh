@@ -237,7 +237,7 @@ for part in "$@"; do
       start=$SECONDS; warm=
       if [ -n "${WARM:-}" ] && [ ! -f /tmp/warm_pipeline_$variant.done ]; then
         wdir=/tmp/warm_pipeline_$variant; rm -rf $wdir
-        (XLA_PYTHON_CLIENT_MEM_FRACTION=0.1 python3 -m poke_jax.experiments.train --workdir $wdir \
+        (XLA_PYTHON_CLIENT_MEM_FRACTION=0.2 python3 -m poke_jax.experiments.train --workdir $wdir \
            --config=poke_jax/configs/default.py:$variant ${PIPELINE_FLAGS:-} \
            --config.data.num_pokes=${WARM_PAIRS:-4096} --config.data.num_threads=2 \
            --config.train.num_steps=1 --config.train.eval_batch_size=8 --config.train.eval_batches=1 \

@@ -2,6 +2,7 @@
 
 import json
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -93,6 +94,13 @@ def test_the_plane_dataset_labels_pokes_as_the_arena_does(tmp_path):
   assert (shift[moved] <= lengths[moved] + 1e-3).all()
   assert np.median(shift[moved] / lengths[moved]) > 0.9
   assert (shift[no_poke] < config.data.no_poke_distance).all()
+
+
+def test_auto_backend_is_the_c_engine_for_the_arena_and_mjx_for_the_plane(monkeypatch):
+  # On an accelerator too: the C engine writes arena datasets faster end to end there.
+  monkeypatch.setattr(jax, 'default_backend', lambda: 'gpu')
+  assert dataset.resolve_backend(default.get_config('tiny')) == 'mujoco'
+  assert dataset.resolve_backend(default.get_config('sim2d_cpu')) == 'mjx'
 
 
 def test_the_plane_world_refuses_the_c_engine_and_scenes_it_cannot_stand():

@@ -65,7 +65,8 @@ def render_config() -> ml_collections.ConfigDict:
 def data_config() -> ml_collections.ConfigDict:
   """Random-poke dataset synthesis (`python -m poke_jax.experiments.generate`)."""
   return ml_collections.ConfigDict(dict(
-      backend='auto',               # 'mjx', 'mujoco' (C engine) or 'auto' (GPU: mjx, CPU: mujoco).
+      backend='auto',               # 'mjx', 'mujoco' (C engine) or 'auto' (mujoco where the
+                                    # world runs on it: faster end to end, GPUs included).
       mjx_impl='auto',              # MJX's 'jax' or 'warp' kernels; 'auto': warp on a CUDA GPU
                                     # where warp-lang is installed, else jax.
       num_pokes=15_000,             # Pairs over all splits (rounded up to whole episodes).

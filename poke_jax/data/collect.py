@@ -49,9 +49,13 @@ from poke_jax.sim import worlds
 BACKENDS = ('mjx', 'mujoco')
 
 
-def default_backend() -> str:
-  """mjx on accelerators, the MuJoCo C engine on CPUs."""
-  return 'mujoco' if jax.default_backend() == 'cpu' else 'mjx'
+# What `data.backend=auto` picks where the world runs on it: the MuJoCo C engine on the
+# host's cores, the pairs rendered on the default device. It writes datasets faster end to
+# end than MJX on every machine measured, GPUs included: 100K arena pairs at 64 x 64 in
+# 158 to 165 s on one H100's host (16 cores), against 525 s with MJX's Warp kernels on an
+# H200's; at 227 x 227 MJX's JAX kernels wrote 50K pairs in 506 s on the H100 before a
+# pool's compile stalled (experiments/results/poker_gpu.md, pipeline_paper_gpu.md).
+AUTO_BACKEND = 'mujoco'
 
 
 def sample_poke(world: world_lib.PokeWorld, frame, key: jax.Array):

@@ -105,13 +105,14 @@ PLANE_FIELDS = ('world', 'poke_reach')   # sim fields that only the plane world 
 
 
 def resolve_backend(config) -> str:
-  """`data.backend`, with 'auto' resolved (see `collect.default_backend`), checked against
-  the backends that `sim.world` runs on."""
+  """`data.backend`, with 'auto' resolved (`collect.AUTO_BACKEND` where `sim.world` runs
+  on it, else the world's one backend), checked against the backends that `sim.world`
+  runs on."""
   backend = config.data.backend
   kind = scene.world_kind(config.sim)
   if backend == 'auto':
-    backend = collect.default_backend()
-    return backend if backend in worlds.BACKENDS[kind] else worlds.BACKENDS[kind][0]
+    choices = worlds.BACKENDS[kind]
+    return collect.AUTO_BACKEND if collect.AUTO_BACKEND in choices else choices[0]
   if backend not in collect.BACKENDS:
     raise ValueError(f'unknown data.backend {backend!r}: choose auto, mjx or mujoco')
   if backend not in worlds.BACKENDS[kind]:
