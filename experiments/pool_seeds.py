@@ -19,6 +19,8 @@ planners are greedy@RUN):
 --reference_metric takes the reference's values from another per-episode field: with
 initial_pose_error_deg, the models' pose error after their poke is compared with the
 start's on the same tasks (what not poking scores).
+--same_metric compares the one-poke suites (`single`, `poked`) on --metric as well, say
+how far from the goal's position one poke left the target (relative_location_error).
 """
 
 import argparse
@@ -76,6 +78,9 @@ def main(argv=None):
   parser.add_argument('--planner', default='greedy',
                       help='The models\' planner where an entry names none.')
   parser.add_argument('--metric', default='relative_location_error')
+  parser.add_argument('--same_metric', action='store_true',
+                      help='Compare the one-poke suites on --metric too (say, where one poke '
+                           'brought the target), not on pose error.')
   parser.add_argument('--reference_metric', default='',
                       help="The reference's per-episode field, where not the models' metric "
                            '(initial_pose_error_deg: the start\'s pose error).')
@@ -105,7 +110,7 @@ def main(argv=None):
     mine = _label(planners)
     runs = [compare_planners.load(f) for f in files]
     for suite in suites:
-      key = compare_planners.suite_metric(suite, args.metric)
+      key = args.metric if args.same_metric else compare_planners.suite_metric(suite, args.metric)
       theirs, tasks = references[suite]
       episodes = [np.asarray(e[key], float) for e in _seed_episodes(
           files, runs, suite, planners, tasks, ref_files[0])]

@@ -88,6 +88,14 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
              'greedy', '--suites', 'near,far', f'same={metrics_json},{metrics_json}')
   assert out.returncode == 0, out.stderr[-3000:]
   assert [l.split(' = ')[1][:5] for l in out.stdout.splitlines()[1:]] == ['0.500'] * 2
+  # A one-poke suite on pose error, or with --same_metric on --metric (greedy's relative
+  # errors tripled, its pose errors not).
+  (tmp_path / 'tripled_single.json').write_text(json.dumps({'single': tripled['near']}))
+  for flags, ratio in (([], '1.000'), (['--same_metric'], '3.000')):
+    out = pool('--reference', tmp_path / 'single.json', '--reference_planner', 'greedy',
+               '--suites', 'single', *flags, f'tripled={tmp_path / "tripled_single.json"}')
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.splitlines()[1].split(' = ')[1][:5] == ratio, out.stdout
   # Pose error after the pokes against the start's, on the same tasks; an evaluation
   # without the start's is named.
   out = pool('--reference', metrics_json, '--reference_planner', 'greedy', '--metric',
