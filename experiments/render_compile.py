@@ -8,6 +8,8 @@ Each (pool, batch) is lowered and compiled in a fresh process without the persis
 compilation cache, so that no earlier compile helps it, and is ended after --limit
 seconds: one line each, with the seconds, `over LIMIT s` or the error (exit 1 if a
 compile failed). For compiles that stall on one accelerator and not on another.
+--autotune_level 4 (XLA's default) compiles as the renderer did before it set level 0
+(`collect.RENDER_COMPILER_OPTIONS`).
 """
 
 import argparse
@@ -23,7 +25,9 @@ import sys, time
 import jax, jax.numpy as jnp
 from poke_jax.configs import default
 from poke_jax.data import collect
-variant, pool, batch = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+variant, pool, batch, level = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+if level:
+  collect.RENDER_COMPILER_OPTIONS = {'xla_gpu_autotune_level': int(level)}
 config = default.get_config(variant)
 with config.unlocked():
   config.data.backend = 'mujoco'
@@ -57,6 +61,9 @@ def main():
   parser.add_argument('--pools', type=_ints, default='0,1')
   parser.add_argument('--batches', type=_ints, default='834,832,1024')
   parser.add_argument('--limit', type=float, default=120.0)
+  parser.add_argument('--autotune_level', type=int, choices=range(5),
+                      help="XLA's GPU autotuner level for the renderer (default: the one "
+                           '`collect.RENDER_COMPILER_OPTIONS` sets; 4 is XLA\'s own default)')
   args = parser.parse_args()
   try:
     default.get_config(args.variant)
@@ -70,7 +77,8 @@ def main():
     for batch in args.batches:
       tic = time.perf_counter()
       try:
-        out = subprocess.run([sys.executable, '-c', _CHILD, args.variant, str(pool), str(batch)],
+        out = subprocess.run([sys.executable, '-c', _CHILD, args.variant, str(pool), str(batch),
+                              '' if args.autotune_level is None else str(args.autotune_level)],
                              capture_output=True, text=True, timeout=args.limit, env=env)
         what = (out.stdout.strip().splitlines() or [''])[-1] if out.returncode == 0 else \
             f'failed: {(out.stderr.strip().splitlines() or [""])[-1]}'

@@ -57,6 +57,14 @@ BACKENDS = ('mjx', 'mujoco')
 # pool's compile stalled (experiments/results/poker_gpu.md, pipeline_paper_gpu.md).
 AUTO_BACKEND = 'mujoco'
 
+# XLA options of the dataset renderer's programs. With the GPU autotuner at its default
+# level, compiling the renderer of some (pool, batch of worlds) never ends in practice: on
+# one H100 at 227 x 227, pool 2's for 125 or 250 worlds ran past 40 s where its other
+# batches compile in 1 to 8 s, and one H200 at 64 x 64 compiled pool 1's for 834 worlds
+# past 9 minutes; at level 0 pool 2's 250 compiled in 1.6 s
+# (experiments/results/render_compile_h100/). The option means nothing on a CPU.
+RENDER_COMPILER_OPTIONS = {'xla_gpu_autotune_level': 0}
+
 
 def sample_poke(world: world_lib.PokeWorld, frame, key: jax.Array):
   """A random poke on a random object pixel of one rendered frame.
@@ -229,7 +237,7 @@ class Collector:
                   length_bin=labels.length_bin(self.bins, action[:, 3]))
 
     d = config.data
-    self._render = jax.jit(render)
+    self._render = jax.jit(render, compiler_options=RENDER_COMPILER_OPTIONS)
     self._sample = jax.jit(sample)
     self._jitter = jax.jit(jax.vmap(lambda qpos, key: world.jittered_layout(
         qpos, key, d.no_poke_distance, d.no_poke_turn)))
