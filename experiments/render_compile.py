@@ -8,8 +8,8 @@ Each (pool, batch) is lowered and compiled in a fresh process without the persis
 compilation cache, so that no earlier compile helps it, and is ended after --limit
 seconds: one line each, with the seconds, `over LIMIT s` or the error (exit 1 if a
 compile failed). For compiles that stall on one accelerator and not on another.
---autotune_level 4 (XLA's default) compiles as the renderer did before it set level 0
-(`collect.RENDER_COMPILER_OPTIONS`).
+--autotune_level 4 (XLA's default) compiles the renderer with the GPU autotuner on, which
+`collect.RENDER_COMPILER_OPTIONS` turns off.
 """
 
 import argparse

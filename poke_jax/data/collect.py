@@ -60,8 +60,8 @@ AUTO_BACKEND = 'mujoco'
 # XLA options of the dataset renderer's programs. With the GPU autotuner at its default
 # level, compiling the renderer of some (pool, batch of worlds) never ends in practice: on
 # one H100 at 227 x 227, pool 2's for 125 or 250 worlds ran past 40 s where its other
-# batches compile in 1 to 8 s, and one H200 at 64 x 64 compiled pool 1's for 834 worlds
-# past 9 minutes; at level 0 pool 2's 250 compiled in 1.6 s
+# batches compile in 1 to 8 s, and one H200 at 64 x 64 spent over 9 minutes on pool 1's
+# for 834 worlds; at level 0 pool 2's for 250 compiled in 1.6 s
 # (experiments/results/render_compile_h100/). The option means nothing on a CPU.
 RENDER_COMPILER_OPTIONS = {'xla_gpu_autotune_level': 0}
 
