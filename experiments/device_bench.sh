@@ -12,7 +12,8 @@
 # between JAX's with model.pool=slices and =window), poker (the gpu variant's runs of $POKER
 # on 100K pokes, evaluated in closed loop beside blob and random), framing (camera framing
 # and image size: validation accuracy per head at the main job's scale), pipeline (the
-# pipeline command on $VARIANT, default paper: generate, train, evaluate, timed).
+# pipeline command on $PIPELINE_VARIANT, else $VARIANT, else paper: generate, train, evaluate,
+# timed). experiments/device_together.sh runs poker and pipeline at once.
 # MJX's Warp kernels (data.mjx_impl=auto picks them on a GPU) need warp-lang, which travels
 # in two parts over two calls to one warm machine (experiments/pack_warp.sh; carry
 # [".whl", ".wparts/0"] first, then [".wparts/1"]): the parts gather in /tmp/wparts and
