@@ -35,6 +35,15 @@ nvidia-smi --query-gpu=name,memory.total --format=csv,noheader
 python3 -c "import jax, flax, mujoco; print('jax', jax.__version__, 'flax', flax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
 python3 -c "import warp; print('warp', warp.__version__)" 2>/dev/null | tail -1 || echo 'no warp-lang: MJX runs its JAX kernels'
 filter() { grep -v -E '^Module |^I[0-9]{4}|it/s\]|pair/s\]|examples/s\]|step/s\]'; }
+# One line of a part's monitor file: the time, the host's load, the GPU's use and memory,
+# and the megabytes in the dataset folder $1.
+monitor_line() {
+  echo "$(date +%T) $(uptime | sed 's/.*load/load/')" \
+    "$(nvidia-smi --query-gpu=utilization.gpu,memory.used --format=csv,noheader 2>/dev/null)" \
+    "$(du -sm $1 2>/dev/null | cut -f1) MB data"
+}
+# Ends a part's warm-up process ($warm), its Python process with it.
+stop_warm() { [ -n "${warm:-}" ] && { pkill -P $warm; kill $warm; } 2> /dev/null; warm=; }
 bench() { python3 -m poke_jax.experiments.benchmark "$@" 2>&1 | filter; }
 for part in "$@"; do
   echo "== $part"
@@ -95,9 +104,7 @@ for part in "$@"; do
       baselines=${BASELINES-blob,random}
       export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
       start=$SECONDS
-      (while sleep 30; do echo "$(date +%T) $(uptime | sed 's/.*load/load/')" \
-        "$(nvidia-smi --query-gpu=utilization.gpu,memory.used --format=csv,noheader)" \
-        "$(du -sm /tmp/gpu$pairs 2>/dev/null | cut -f1) MB data"
+      (while sleep 30; do monitor_line /tmp/gpu$pairs
         # The runs' learning curves so far, in case the call is cut short.
         (cd /tmp && ls poker$pairs/*/metrics.jsonl > /dev/null 2>&1 \
           && tar czf "$out/.curves.tmp" poker$pairs/*/metrics.jsonl 2> /dev/null \
@@ -135,8 +142,6 @@ for part in "$@"; do
           >> "$out/poker_times.txt" &
         warm=$!
       fi
-      # Ends the warm-up, its Python process with it.
-      stop_warm() { [ -n "$warm" ] && { pkill -P $warm; kill $warm; } 2> /dev/null; warm=; }
       # $GENERATE_FLAGS: more config flags for the generate (e.g. --config.data.no_poke_distance=0.015);
       # GENERATE_PLATFORMS=cpu renders the pairs on the host's cores too (JAX_PLATFORMS of the generate).
       # On an H200 that is the default (its compile of pool 1's renderer stalls, poker_gpu.md);
@@ -258,9 +263,7 @@ for part in "$@"; do
       echo "pipeline starts: $((SECONDS - start)) s after the part began" >> "$out/pipeline_times.txt"
       (while sleep 30; do cp $dir/metrics.jsonl "$out/" 2>/dev/null
         cp $dir/pipeline.json "$out/" 2>/dev/null
-        echo "$(date +%T) $(uptime | sed 's/.*load/load/')" \
-          "$(nvidia-smi --query-gpu=utilization.gpu,memory.used --format=csv,noheader 2>/dev/null)" \
-          "$(du -sm $dir/data 2>/dev/null | cut -f1) MB data" >> "$out/pipeline_monitor.txt"
+        monitor_line $dir/data >> "$out/pipeline_monitor.txt"
       done) &
       copier=$!
       ${PIPELINE_MEM:+env XLA_PYTHON_CLIENT_MEM_FRACTION=$PIPELINE_MEM} python3 -u -m poke_jax.experiments.pipeline --workdir $dir \
@@ -268,7 +271,7 @@ for part in "$@"; do
         > "$out/pipeline.log" 2>&1
       echo "pipeline exit $?: $((SECONDS - start)) s" | tee -a "$out/pipeline_times.txt"
       kill $copier
-      [ -n "$warm" ] && { pkill -P $warm; kill $warm; } 2> /dev/null
+      stop_warm
       for f in pipeline.json pipeline.md metrics.jsonl; do cp $dir/$f "$out/" 2>/dev/null; done
       cp $dir/eval/metrics.json "$out/pipeline_eval.json" 2>/dev/null
       filter < "$out/pipeline.log" | tail -40;;

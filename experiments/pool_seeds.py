@@ -97,9 +97,9 @@ def main(argv=None):
   reference = _label(ref_planners) + (f' ({args.reference_metric})' if args.reference_metric
                                       else '')
   for suite in suites:
-    for e in references[suite][0]:
-      if args.reference_metric and args.reference_metric not in e:
-        raise SystemExit(f'{args.reference}: {suite} episodes hold no {args.reference_metric!r}')
+    if args.reference_metric and any(args.reference_metric not in e
+                                     for e in references[suite][0]):
+      raise SystemExit(f'{args.reference}: {suite} episodes hold no {args.reference_metric!r}')
   print(f'training seeds pooled: per task the mean over seeds of each model\'s planner, '
         f'against {reference} on the same tasks')
   for spec in args.models:

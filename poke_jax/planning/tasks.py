@@ -212,8 +212,6 @@ def _poked(world: world_lib.PokeWorld, num: int, seed: int) -> list[Task]:
     x, y = qpos[:, 4], qpos[:, 5]      # The body's z axis leans by arccos(1 - 2 (x² + y²)).
     lean = np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
     for i, slot in enumerate(slots):
-      if len(tasks) == num:
-        return tasks
       others = masks[i].copy()
       others[slot] = False
       goal = qpos[i, :2]
@@ -228,8 +226,8 @@ def _poked(world: world_lib.PokeWorld, num: int, seed: int) -> list[Task]:
       goal_yaw[slot] = rotations.yaw_from_quat(qpos[i, 3:])
       tasks.append(Task(mask=masks[i], xy=xys[i], yaw=yaws[i], goal_xy=goal_xy,
                         goal_yaw=goal_yaw, target=np.int32(slot), budget=np.int32(1)))
-    if len(tasks) == num:
-      return tasks
+      if len(tasks) == num:
+        return tasks
   raise ValueError(f"could not lay out {num} 'poked' tasks in this arena")
 
 
