@@ -9,7 +9,7 @@ compilation cache, so that no earlier compile helps it, and is ended after --lim
 seconds: one line each, with the seconds, `over LIMIT s` or the error (exit 1 if a
 compile failed). For compiles that stall on one accelerator and not on another.
 --autotune_level 4 (XLA's default) compiles the renderer with the GPU autotuner on, which
-`collect.RENDER_COMPILER_OPTIONS` turns off.
+`render.COMPILER_OPTIONS` turns off.
 """
 
 import argparse
@@ -25,9 +25,10 @@ import sys, time
 import jax, jax.numpy as jnp
 from poke_jax.configs import default
 from poke_jax.data import collect
+from poke_jax.sim import render
 variant, pool, batch, level = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 if level:
-  collect.RENDER_COMPILER_OPTIONS = {'xla_gpu_autotune_level': int(level)}
+  render.COMPILER_OPTIONS = {'xla_gpu_autotune_level': int(level)}
 config = default.get_config(variant)
 with config.unlocked():
   config.data.backend = 'mujoco'
@@ -63,7 +64,7 @@ def main():
   parser.add_argument('--limit', type=float, default=120.0)
   parser.add_argument('--autotune_level', type=int, choices=range(5),
                       help="XLA's GPU autotuner level for the renderer (default: the one "
-                           '`collect.RENDER_COMPILER_OPTIONS` sets; 4 is XLA\'s own default)')
+                           '`render.COMPILER_OPTIONS` sets; 4 is XLA\'s own default)')
   args = parser.parse_args()
   try:
     default.get_config(args.variant)

@@ -42,12 +42,12 @@ from poke_jax.data import labels
 from poke_jax.sim import batched
 from poke_jax.sim import cpu_physics
 from poke_jax.sim import mjx_impl
+from poke_jax.sim import render as render_lib
 from poke_jax.sim import scene
 from poke_jax.sim import world as world_lib
 from poke_jax.sim import worlds
 
 BACKENDS = ('mjx', 'mujoco')
-
 
 # What `data.backend=auto` picks where the world runs on it: the MuJoCo C engine on the
 # host's cores, the pairs rendered on the default device. It writes datasets faster end to
@@ -56,14 +56,6 @@ BACKENDS = ('mjx', 'mujoco')
 # H200's; at 227 x 227 MJX's JAX kernels wrote 50K pairs in 506 s on the H100 before a
 # pool's compile stalled (experiments/results/poker_gpu.md, pipeline_paper_gpu.md).
 AUTO_BACKEND = 'mujoco'
-
-# XLA options of the dataset renderer's programs. With the GPU autotuner at its default
-# level, compiling the renderer of some (pool, batch of worlds) never ends in practice: on
-# one H100 at 227 x 227, pool 2's for 125 or 250 worlds ran past 40 s where its other
-# batches compile in 1 to 8 s, and one H200 at 64 x 64 spent over 9 minutes on pool 1's
-# for 834 worlds; at level 0 pool 2's for 250 compiled in 1.6 s
-# (experiments/results/render_compile_h100/). The option means nothing on a CPU.
-RENDER_COMPILER_OPTIONS = {'xla_gpu_autotune_level': 0}
 
 
 def sample_poke(world: world_lib.PokeWorld, frame, key: jax.Array):
@@ -237,7 +229,7 @@ class Collector:
                   length_bin=labels.length_bin(self.bins, action[:, 3]))
 
     d = config.data
-    self._render = jax.jit(render, compiler_options=RENDER_COMPILER_OPTIONS)
+    self._render = jax.jit(render, compiler_options=render_lib.COMPILER_OPTIONS)
     self._sample = jax.jit(sample)
     self._jitter = jax.jit(jax.vmap(lambda qpos, key: world.jittered_layout(
         qpos, key, d.no_poke_distance, d.no_poke_turn)))

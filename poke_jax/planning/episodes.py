@@ -31,6 +31,7 @@ import numpy as np
 from poke_jax.planning import blob
 from poke_jax.planning import planners as planners_lib
 from poke_jax.planning import tasks as tasks_lib
+from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
 
 _PHYSICS: dict = {}
@@ -63,7 +64,9 @@ def physics(world: world_lib.PokeWorld) -> dict:
       states = world.select(done | diverged, states, poked)
       return states, dict(observe(states, target), diverged=diverged)
 
-    _PHYSICS[id(world)] = (world, dict(begin=jax.jit(begin), advance=jax.jit(advance)))
+    _PHYSICS[id(world)] = (world, dict(
+        begin=jax.jit(begin, compiler_options=render_lib.COMPILER_OPTIONS),
+        advance=jax.jit(advance, compiler_options=render_lib.COMPILER_OPTIONS)))
   return _PHYSICS[id(world)][1]
 
 
