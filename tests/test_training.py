@@ -87,6 +87,30 @@ def test_killed_run_resumes_to_the_same_parameters(tiny_dataset, tmp_path, mode)
   assert best[0] == best[1]
 
 
+def test_training_ends_once_patience_validations_bring_no_improvement(tiny_dataset, tmp_path):
+  _, data_dir, _ = tiny_dataset
+  # At learning rate 0 the parameters never move, so every validation ties the first:
+  # with patience 2 training ends two validations after it, far short of num_steps.
+  config = tiny_train_config(data_dir, eval_every=2, eval_batches=0, num_steps=40,
+                             patience=2, learning_rate=0.0, checkpoint_every=4)
+  summary = trainer.train_and_evaluate(config, tmp_path)
+  assert summary['step'] == 6 and summary['stopped_early']
+  assert summary['best']['step'] == 2 and 'validation' in summary
+  rows = [json.loads(l) for l in (tmp_path / 'metrics.jsonl').read_text().splitlines()]
+  assert [r['step'] for r in rows if r.get('split') == 'validation'] == [2, 4, 6, 6]
+  assert int(max(p.name for p in (tmp_path / 'checkpoints').iterdir()
+                 if p.name.isdigit())) == 6
+  # Started again, the run stays where it stopped.
+  again = trainer.train_and_evaluate(config, tmp_path)
+  assert again['step'] == 6 and again['stopped_early']
+  config.train.best_metric = ''
+  with pytest.raises(ValueError, match='train.patience needs train.best_metric'):
+    trainer.train_and_evaluate(config, tmp_path / 'none')
+  config.train.patience = -1
+  with pytest.raises(ValueError, match='train.patience=-1 must be a whole number'):
+    trainer.train_and_evaluate(config, tmp_path / 'none')
+
+
 def test_far_goals_are_later_scenes_of_the_same_episode(tiny_dataset):
   """`train.goal_pokes` K: a far goal's after-image is that of a later pair of the same
   episode, 1 to K - 1 pokes on (the scene 2 to K pokes after the before-image), chained

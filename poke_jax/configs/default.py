@@ -170,6 +170,9 @@ def train_config() -> ml_collections.ConfigDict:
       # trained past the point where its validation loss stops falling keeps the model of
       # that point. '' keeps none.
       best_metric='loss',
+      # Early stopping: training ends once this many periodic validations in a row have
+      # not improved on the best `best_metric` (0: it runs all num_steps).
+      patience=0,
       # Resuming a run with a config that differs from its config.json (outside `eval`)
       # is an error unless this is set; then the change goes to config_changes.jsonl.
       resume_with_changes=False,
@@ -295,7 +298,11 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.model.dtype = 'bfloat16'
     config.train.batch_size = 256
     config.train.eval_batch_size = 256
+    # On 100K pairs the validation loss is lowest after 1,500 to 2,000 steps of 256 and
+    # climbs steeply after (experiments/results/pipeline_paper_gpu.md): training ends
+    # three validations after the best (train.patience), num_steps a bound.
     config.train.num_steps = 20000
+    config.train.patience = 3
     config.train.learning_rate = 1e-4
     config.data.num_pokes = 100_000
   elif variant == 'gpu':

@@ -254,6 +254,12 @@ def validate(config, num_devices: int) -> None:
   for name in ('num_steps', 'log_every', 'eval_every', 'checkpoint_every', 'keep_checkpoints'):
     if t[name] <= 0:
       raise ValueError(f'train.{name}={t[name]} must be positive')
+  if int(t.get('patience', 0)) != t.get('patience', 0) or t.get('patience', 0) < 0:
+    raise ValueError(f'train.patience={t.patience} must be a whole number of validations '
+                     f'(0: no early stopping)')
+  if t.get('patience', 0) and not t.best_metric:
+    raise ValueError('train.patience needs train.best_metric: early stopping waits for '
+                     'the best validation to stop improving')
   if t.get('num_examples', 0) < 0:
     raise ValueError(f'train.num_examples={t.num_examples} must be 0 (all) or positive')
   if int(t.get('goal_pokes', 1)) != t.get('goal_pokes', 1) or t.get('goal_pokes', 1) < 1:
@@ -428,7 +434,10 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   best = BestParams(workdir, t.best_metric, primary)
   log, writer = _open_logs(workdir, start) if primary else (_NoLog(), _NoLog())
   eval_fn = jax.jit(functools.partial(eval_step, config), compiler_options=step_options())
-  end = t.num_steps if stop_after is None else min(stop_after, t.num_steps)
+  # A run that stopped early and is started again stays stopped.
+  stopped = patience_spent(t, best.step, start)
+  end = start if stopped else t.num_steps if stop_after is None else min(stop_after,
+                                                                          t.num_steps)
   acc = None
   bar = tqdm.tqdm(total=t.num_steps, initial=start, desc='train', unit='step',
                   disable=not primary)
@@ -462,9 +471,15 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
         val = evaluate(config, state.params, val_source, mesh, t.eval_batches, eval_fn)
         _log_eval(log, writer, done, val)
         best.offer(done, state.params, val)
+        stopped = patience_spent(t, best.step, done)
       if saving:
         _save(manager, digests, done, state)
       bar.update()
+      if stopped:
+        if primary:
+          print(f'validation {t.best_metric} not improved since step {best.step} '
+                f'({t.patience} validations): training ends at step {done}')
+        break
   except BaseException:
     # Saves in flight finish (no orbax temporaries are left), then the error goes on.
     manager.wait_until_finished()
@@ -482,7 +497,9 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   summary = dict(step=final, workdir=str(workdir), data_dir=str(data_dir),
                  data_on_device=bool(on_device), devices=len(devices),
                  processes=jax.process_count())
-  if final >= t.num_steps:
+  if final >= t.num_steps or stopped:
+    if stopped:
+      summary.update(stopped_early=True)
     if manager.latest_step() != final:
       _save(manager, digests, final, state, force=True)
       manager.wait_until_finished()
@@ -526,7 +543,8 @@ def _flatten(tree: dict, prefix: str = '') -> dict:
 # Config fields younger than some runs, with the values that those runs were trained
 # with: a config.json without them reads as these.
 ADDED_FIELDS = {'sim.world': 'arena', 'sim.poke_reach': 0.0, 'train.num_examples': 0,
-                'model.split_trunk': False, 'train.goal_pokes': 1, 'train.goal_fraction': 0.5}
+                'model.split_trunk': False, 'train.goal_pokes': 1, 'train.goal_fraction': 0.5,
+                'train.patience': 0}
 
 
 def _config_changes(config, workdir: pathlib.Path) -> dict:
@@ -581,6 +599,13 @@ def _resume(manager, state, workdir: pathlib.Path, digests: checkpointing.Digest
 
 
 BEST_DIR, BEST_FILE = 'best', 'best.json'
+
+
+def patience_spent(t: ml_collections.ConfigDict, best_step: int | None, step: int) -> bool:
+  """Whether early stopping ends training at `step`, a step of a periodic validation:
+  the last `t.patience` validations have not improved on the best (at `best_step`)."""
+  return bool(t.get('patience', 0)) and best_step is not None and step % t.eval_every == 0 \
+      and step - best_step >= t.patience * t.eval_every
 
 
 class BestParams:
