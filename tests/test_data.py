@@ -11,6 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from array_record.python import array_record_data_source
 
 from conftest import BATCH, ROOT
 from conftest import run_entry_point
@@ -230,12 +231,15 @@ def test_dataset_pairs_chain_and_no_pokes(tiny_dataset):
     assert m[0] and np.all(e['object_id'][m] >= 0) and np.all(e['object_id'][~m] == -1)
 
 
-def test_same_config_same_dataset_and_no_rebuild(tiny_dataset, tmp_path, monkeypatch):
+def test_same_config_same_dataset_whatever_the_compression(tiny_dataset, tmp_path, monkeypatch):
   config, data_dir, _ = tiny_dataset
+  assert config.data.compression == 'zstd:1'
   scratch, again = tmp_path / 'scratch', tmp_path / 'data'
   scratch.mkdir()
   monkeypatch.setattr(tempfile, 'tempdir', str(scratch))   # The process's temporary dir.
-  dataset.generate(config, again)
+  zstd = config.copy_and_resolve_references()
+  zstd.data.compression = 'zstd:3'
+  dataset.generate(zstd, again)
   assert not list(scratch.iterdir())   # The build leaves nothing behind there.
   a, b = dataset.load(data_dir)['validation'], dataset.load(again)['validation']
   assert len(a) == len(b)
@@ -243,6 +247,17 @@ def test_same_config_same_dataset_and_no_rebuild(tiny_dataset, tmp_path, monkeyp
     for key in a[i]:
       np.testing.assert_array_equal(a[i][key], b[i][key], err_msg=key)
   assert 'already complete' in dataset.generate(config, again)
+  # The builder writes its shards with the config's compression.
+  assert dataset.builder(zstd, again)._example_writer().options == 'group_size:1,zstd:3'  # pylint: disable=protected-access
+  records = [bytes(np.arange(20_000) % 7) for _ in range(50)]   # 1 MB, compressible
+  sizes = {}
+  for compression in ('uncompressed', 'zstd:1', 'zstd:3'):
+    path = tmp_path / f'{compression}.array_record'
+    dataset.ShardWriter(compression).write(path, ((i, r) for i, r in enumerate(records)))
+    sizes[compression] = path.stat().st_size
+    assert array_record_data_source.ArrayRecordDataSource([str(path)]).__getitems__(
+        list(range(len(records)))) == records
+  assert sizes['zstd:3'] <= sizes['zstd:1'] < sizes['uncompressed'] / 10
 
 
 def test_different_config_is_refused(tiny_dataset):
@@ -282,6 +297,8 @@ def _generate(*args):
     ('--config.sim.objects=cube,teapot', 'teapot'),
     ('--config.render.height=8', 'image size 8x32'),
     ('--config.data.backend=bullet', "unknown data.backend 'bullet'"),
+    ('--config.data.compression=lz4', "unknown data.compression 'lz4'"),
+    ('--config.data.compression=zstd:40', "unknown data.compression 'zstd:40'"),
 ])
 def test_generate_bad_input(tmp_path, flag, message):
   result = _generate(flag, '--workdir', str(tmp_path / 'w'))

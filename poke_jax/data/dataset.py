@@ -23,6 +23,9 @@ import ml_collections
 import numpy as np
 import tensorflow_datasets as tfds
 import tqdm
+from array_record.python import array_record_module
+from tensorflow_datasets.core import file_adapters
+from tensorflow_datasets.core import writer as writer_lib
 
 from poke_jax import locks
 from poke_jax import prefetch
@@ -88,7 +91,7 @@ def features(config) -> tfds.features.FeaturesDict:
 def config_fingerprint(config) -> str:
   """The parts of the config that determine the dataset, as canonical JSON."""
   data = {k: v for k, v in config.data.to_dict().items()
-          if k not in ('batch_size', 'num_threads')}
+          if k not in ('batch_size', 'num_threads', 'compression')}
   data['backend'] = resolve_backend(config)
   # MJX's kernels matter only to the mjx backend (and differ in float rounding alone).
   data['mjx_impl'] = mjx_impl.resolve_impl(config.data.mjx_impl) if data['backend'] == 'mjx' else None
@@ -168,6 +171,46 @@ class Stats:
                if self.diverged else ''))
 
 
+# The shards' per-record compression (`data.compression`), as array_record names it:
+# 'zstd:LEVEL', 'snappy' or 'uncompressed'; one record a chunk (random access). TFDS's
+# own is zstd:3, whose final shard writes were the bottleneck of `generate` at 227 x 227
+# (530 pairs/s, 164 MB/s, over a 100K-pair train split's 185 s on one H100's host). On
+# one core of a 2-core AMD EPYC zstd:3 writes 170 to 270 MB/s, zstd:1 1.4x to 1.5x as
+# fast for 10% (64 x 64) to 30% (227 x 227) more disk; snappy's shards at 227 x 227 are
+# 2.5x zstd:3's (experiments/results/shard_compression.md). Readers detect a chunk's
+# compression.
+ZSTD_LEVELS = range(-5, 23)
+
+
+def shard_options(compression: str) -> str:
+  """array_record's writer options for `data.compression`; ValueError if unknown."""
+  kind, _, level = compression.partition(':')
+  known = compression in ('snappy', 'uncompressed') or (
+      kind == 'zstd' and level.lstrip('-').isdigit() and int(level) in ZSTD_LEVELS)
+  if not known:
+    raise ValueError(f'unknown data.compression {compression!r}: choose zstd:LEVEL (LEVEL '
+                     f'{ZSTD_LEVELS.start} to {ZSTD_LEVELS.stop - 1}), snappy or uncompressed')
+  return f'group_size:1,{compression}'
+
+
+class ShardWriter(writer_lib.ExampleWriter):
+  """TFDS's array_record example writer, with the shards' compression chosen
+  (`shard_options`): the builder's `_example_writer`, the seam TFDS gives for it."""
+
+  def __init__(self, compression: str):
+    super().__init__(file_format=file_adapters.FileFormat.ARRAY_RECORD)
+    self.options = shard_options(compression)
+
+  def write(self, path, examples):
+    writer = array_record_module.ArrayRecordWriter(os.fspath(path), self.options)
+    try:
+      for _, serialized in examples:
+        writer.write(serialized)
+    finally:
+      writer.close()
+    return None   # array_record shards need no record positions (as TFDS's own writer).
+
+
 class PokeDataset(tfds.core.GeneratorBasedBuilder):
   """Random pokes: (image_before, image_after, poke) with labels and ground truth."""
 
@@ -200,6 +243,9 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
     # temporary directory behind each time; there is nothing to look for.
     info.initialize_from_bucket = lambda: None
     return info
+
+  def _example_writer(self) -> ShardWriter:
+    return ShardWriter(self._poke_config.data.get('compression', 'zstd:3'))
 
   def _split_generators(self, dl_manager):
     del dl_manager
@@ -313,6 +359,7 @@ def validate(config) -> None:
                      f'1 <= min_settle_steps <= settle_steps')
   if config.data.batch_size <= 0:
     raise ValueError(f'data.batch_size={config.data.batch_size} must be positive')
+  shard_options(config.data.get('compression', 'zstd:3'))
 
 
 def generate(config, data_dir: pathlib.Path) -> str:
