@@ -31,7 +31,7 @@ def measure(records: list, directory: pathlib.Path, compressions) -> list[dict]:
   for name in compressions:
     options = dataset.shard_options(name)
     path = directory / f'{name.replace(":", "")}.array_record'
-    writer = dataset.ShardWriter(name)
+    writer = dataset.CompressedExampleWriter(name)
     tic = time.perf_counter()
     writer.write(path, ((None, r) for r in records))
     write_s = time.perf_counter() - tic

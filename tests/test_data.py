@@ -249,15 +249,15 @@ def test_same_config_same_dataset_whatever_the_compression(tiny_dataset, tmp_pat
   assert 'already complete' in dataset.generate(config, again)
   # The builder writes its shards with the config's compression.
   assert dataset.builder(zstd, again)._example_writer().options == 'group_size:1,zstd:3'  # pylint: disable=protected-access
-  records = [bytes(np.arange(20_000) % 7) for _ in range(50)]   # 1 MB, compressible
+  records = [bytes((np.arange(20_000) % 7).astype(np.uint8)) for _ in range(50)]  # 1 MB
   sizes = {}
   for compression in ('uncompressed', 'zstd:1', 'zstd:3'):
     path = tmp_path / f'{compression}.array_record'
-    dataset.ShardWriter(compression).write(path, ((i, r) for i, r in enumerate(records)))
+    dataset.CompressedExampleWriter(compression).write(path, ((i, r) for i, r in enumerate(records)))
     sizes[compression] = path.stat().st_size
     assert array_record_data_source.ArrayRecordDataSource([str(path)]).__getitems__(
         list(range(len(records)))) == records
-  assert sizes['zstd:3'] <= sizes['zstd:1'] < sizes['uncompressed'] / 10
+  assert sizes['zstd:3'] <= sizes['zstd:1'] < sizes['uncompressed'] / 4   # 64 KB blocks
 
 
 def test_different_config_is_refused(tiny_dataset):

@@ -38,7 +38,7 @@ def test_short_run_logs_checkpoints_and_evaluates(tiny_dataset, tmp_path, caplog
   # candidate for the kept best parameters is in metrics.jsonl.
   config = tiny_train_config(data_dir, eval_every=2, eval_batches=0)
   summary = trainer.train_and_evaluate(config, tmp_path)
-  assert summary['step'] == config.train.num_steps
+  assert summary['step'] == config.train.num_steps and not summary['stopped_early']
   rows = [json.loads(l) for l in (tmp_path / 'metrics.jsonl').read_text().splitlines()]
   train_rows = [r for r in rows if 'split' not in r]
   assert [r['step'] for r in train_rows] == list(range(2, 7, 2))
@@ -92,23 +92,43 @@ def test_training_ends_once_patience_validations_bring_no_improvement(tiny_datas
   # At learning rate 0 the parameters never move, so every validation ties the first:
   # with patience 2 training ends two validations after it, far short of num_steps.
   config = tiny_train_config(data_dir, eval_every=2, eval_batches=0, num_steps=40,
-                             patience=2, learning_rate=0.0, checkpoint_every=4)
+                             patience=2, learning_rate=0.0, checkpoint_every=4, log_every=4)
   summary = trainer.train_and_evaluate(config, tmp_path)
   assert summary['step'] == 6 and summary['stopped_early']
   assert summary['best']['step'] == 2 and 'validation' in summary
   rows = [json.loads(l) for l in (tmp_path / 'metrics.jsonl').read_text().splitlines()]
   assert [r['step'] for r in rows if r.get('split') == 'validation'] == [2, 4, 6, 6]
+  # The steps after the last logged one are logged where training ends.
+  assert [r['step'] for r in rows if 'split' not in r] == [4, 6]
   assert int(max(p.name for p in (tmp_path / 'checkpoints').iterdir()
                  if p.name.isdigit())) == 6
   # Started again, the run stays where it stopped.
   again = trainer.train_and_evaluate(config, tmp_path)
   assert again['step'] == 6 and again['stopped_early']
+  config.train.eval_every = 40
+  with pytest.raises(ValueError, match='train.patience needs periodic validations'):
+    trainer.train_and_evaluate(config, tmp_path / 'none')
+  config.train.eval_every = 2
   config.train.best_metric = ''
   with pytest.raises(ValueError, match='train.patience needs train.best_metric'):
     trainer.train_and_evaluate(config, tmp_path / 'none')
   config.train.patience = -1
   with pytest.raises(ValueError, match='train.patience=-1 must be a whole number'):
     trainer.train_and_evaluate(config, tmp_path / 'none')
+
+
+def test_a_run_whose_config_json_predates_fields_resumes_unchanged(tmp_path):
+  config = default.get_config('tiny')
+  stored = json.loads(config.to_json_best_effort())
+  del stored['train']['patience'], stored['data']['compression']
+  (tmp_path / 'config.json').write_text(json.dumps(stored))
+  assert trainer._config_changes(config, tmp_path) == {}   # pylint: disable=protected-access
+  # The shards' compression is not what training computes: changing it is no change.
+  config.data.compression = 'snappy'
+  assert trainer._config_changes(config, tmp_path) == {}   # pylint: disable=protected-access
+  config.train.patience = 3
+  with pytest.raises(ValueError, match=r'train.patience 0 -> 3'):
+    trainer._config_changes(config, tmp_path)   # pylint: disable=protected-access
 
 
 def test_far_goals_are_later_scenes_of_the_same_episode(tiny_dataset):

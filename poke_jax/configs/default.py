@@ -75,9 +75,9 @@ def data_config() -> ml_collections.ConfigDict:
       test_fraction=0.05,
       batch_size=256,               # Episodes simulated together.
       num_threads=0,                # C engine threads (0: all cores).
-      # The shards' per-record compression: 'zstd:LEVEL' (TFDS's own is zstd:3, 10 to 30%
-      # smaller and 1.4x to 1.5x slower to write), 'snappy' or 'uncompressed'. Not part of
-      # what the dataset is.
+      # The shards' per-record compression: 'zstd:LEVEL' (TFDS's own is zstd:3, whose shards
+      # are 9 to 24% smaller and 1.4x to 1.5x slower to write), 'snappy' or 'uncompressed'.
+      # Not part of what the dataset is.
       compression='zstd:1',
       # 'No poke' (the 11th length bin) labels pairs in which no object moved
       # no_poke_distance (m) or more: eval.success_distance, so that a planner that stops

@@ -16,6 +16,7 @@ import json
 import math
 import os
 import pathlib
+import re
 import shutil
 import time
 
@@ -186,16 +187,17 @@ def shard_options(compression: str) -> str:
   """array_record's writer options for `data.compression`; ValueError if unknown."""
   kind, _, level = compression.partition(':')
   known = compression in ('snappy', 'uncompressed') or (
-      kind == 'zstd' and level.lstrip('-').isdigit() and int(level) in ZSTD_LEVELS)
+      kind == 'zstd' and re.fullmatch(r'-?\d+', level) is not None and int(level) in ZSTD_LEVELS)
   if not known:
     raise ValueError(f'unknown data.compression {compression!r}: choose zstd:LEVEL (LEVEL '
                      f'{ZSTD_LEVELS.start} to {ZSTD_LEVELS.stop - 1}), snappy or uncompressed')
   return f'group_size:1,{compression}'
 
 
-class ShardWriter(writer_lib.ExampleWriter):
-  """TFDS's array_record example writer, with the shards' compression chosen
-  (`shard_options`): the builder's `_example_writer`, the seam TFDS gives for it."""
+class CompressedExampleWriter(writer_lib.ExampleWriter):
+  """TFDS's array_record `ExampleWriter` (which writes each final shard), with the
+  shards' compression chosen (`shard_options`): the builder's `_example_writer`, the seam
+  TFDS gives for it."""
 
   def __init__(self, compression: str):
     super().__init__(file_format=file_adapters.FileFormat.ARRAY_RECORD)
@@ -244,8 +246,8 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
     info.initialize_from_bucket = lambda: None
     return info
 
-  def _example_writer(self) -> ShardWriter:
-    return ShardWriter(self._poke_config.data.get('compression', 'zstd:3'))
+  def _example_writer(self) -> CompressedExampleWriter:
+    return CompressedExampleWriter(self._poke_config.data.get('compression', 'zstd:3'))
 
   def _split_generators(self, dl_manager):
     del dl_manager

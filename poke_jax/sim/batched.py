@@ -14,6 +14,7 @@ from typing import Callable
 import jax
 
 from poke_jax.sim import actions
+from poke_jax.sim import render as render_lib
 from poke_jax.sim import world as world_lib
 
 
@@ -38,7 +39,8 @@ def jitted(world: world_lib.PokeWorld) -> dict[str, Callable]:
     return jax.vmap(actions.random_poke_on, (None, 0, 0, 0))(world, state.object_mask, pos, keys)
 
   return dict(reset=reset, place=place,
-              poke=jax.jit(world.poke_batch), render=jax.jit(world.render_batch),
+              poke=jax.jit(world.poke_batch),
+              render=jax.jit(world.render_batch, compiler_options=render_lib.COMPILER_OPTIONS),
               random_pokes=jax.jit(random_pokes), pose=jax.jit(pose))
 
 

@@ -66,7 +66,8 @@ def overview_image(world: world_lib.PokeWorld, state: world_lib.State, height: i
   renderer = render_lib.Renderer(world.mj_model, 'overview', height, width,
                                  groups=OVERVIEW_GROUPS, shadows=True,
                                  geom_object=world.geom_object)
-  frame = jax.jit(renderer)(state.data.geom_xpos, state.data.geom_xmat)
+  frame = jax.jit(renderer, compiler_options=render_lib.COMPILER_OPTIONS)(
+      state.data.geom_xpos, state.data.geom_xmat)
   return np.asarray(frame.rgb)
 
 

@@ -28,7 +28,7 @@ SPECULAR = 0.25
 SHININESS = 24.0
 
 # XLA options of every program that renders (the dataset renderer, the closed-loop
-# episodes' physics-and-render steps). With the GPU autotuner at its default level,
+# episodes' physics-and-render steps, `batched.jitted`'s render, the static hits here). With the GPU autotuner at its default level,
 # compiling the renderer of some (pool, batch of worlds) never ends in practice: on one
 # H100 at 227 x 227, pool 2's for 125 or 250 worlds ran past 40 s where its other batches
 # compile in 1 to 8 s, and one H200 at 64 x 64 spent over 9 minutes on pool 1's for 834
@@ -162,7 +162,7 @@ class Renderer:
     def static_hits(params, geom_xpos, geom_xmat):
       return raycast.cast(static_geoms, geom_xpos, geom_xmat, *self.pixel_rays(params))
 
-    self._static_hits = jax.tree_util.tree_map(np.asarray, jax.jit(static_hits)(
+    self._static_hits = jax.tree_util.tree_map(np.asarray, jax.jit(static_hits, compiler_options=COMPILER_OPTIONS)(
         self.default_params(), d.geom_xpos, xmat))
     plane_normal = xmat[:, :, 2]
     blind = (m.geom_type[self.geom_ids] == mujoco.mjtGeom.mjGEOM_PLANE) & (

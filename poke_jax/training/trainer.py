@@ -260,6 +260,9 @@ def validate(config, num_devices: int) -> None:
   if t.get('patience', 0) and not t.best_metric:
     raise ValueError('train.patience needs train.best_metric: early stopping waits for '
                      'the best validation to stop improving')
+  if t.get('patience', 0) and t.eval_every >= t.num_steps:
+    raise ValueError(f'train.patience needs periodic validations: train.eval_every='
+                     f'{t.eval_every} must be below train.num_steps={t.num_steps}')
   if t.get('num_examples', 0) < 0:
     raise ValueError(f'train.num_examples={t.num_examples} must be 0 (all) or positive')
   if int(t.get('goal_pokes', 1)) != t.get('goal_pokes', 1) or t.get('goal_pokes', 1) < 1:
@@ -443,6 +446,22 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
                   disable=not primary)
   tic, last = time.perf_counter(), start
   pace = Pacer()
+
+  def log_train(done):
+    """One metrics.jsonl row of the steps since the last, means over them."""
+    host = checkpointing.to_host(acc)
+    if host.bad_step >= 0:
+      raise NonFiniteLoss(f'loss is not finite at step {int(host.bad_step)}')
+    rate = (done - last) * t.batch_size / (time.perf_counter() - tic)
+    row = dict(step=done, **{k: float(v) / int(host.count) for k, v in host.sums.items()},
+               samples_per_s=rate)
+    log.write(json.dumps(row) + '\n')
+    log.flush()
+    for k, v in row.items():
+      if k != 'step':
+        writer.add_scalar(f'train/{k}', v, done)
+    bar.set_postfix(loss=f'{row["loss"]:.3f}', rate=f'{rate:.0f}/s')
+
   try:
     for step in range(start, end):
       state, metrics = jitted(state, *next_batch(step))
@@ -454,18 +473,7 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
       if bad_step >= 0:  # Never checkpoint a non-finite state.
         raise NonFiniteLoss(f'loss is not finite at step {bad_step}')
       if done % t.log_every == 0 or done == end:
-        host = checkpointing.to_host(acc)
-        if host.bad_step >= 0:
-          raise NonFiniteLoss(f'loss is not finite at step {int(host.bad_step)}')
-        rate = (done - last) * t.batch_size / (time.perf_counter() - tic)
-        row = dict(step=done, **{k: float(v) / int(host.count) for k, v in host.sums.items()},
-                   samples_per_s=rate)
-        log.write(json.dumps(row) + '\n')
-        log.flush()
-        for k, v in row.items():
-          if k != 'step':
-            writer.add_scalar(f'train/{k}', v, done)
-        bar.set_postfix(loss=f'{row["loss"]:.3f}', rate=f'{rate:.0f}/s')
+        log_train(done)
         acc, tic, last = None, time.perf_counter(), done
       if done % t.eval_every == 0 and done != t.num_steps:
         val = evaluate(config, state.params, val_source, mesh, t.eval_batches, eval_fn)
@@ -476,6 +484,9 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
         _save(manager, digests, done, state)
       bar.update()
       if stopped:
+        if acc is not None:   # The steps since the last row.
+          log_train(done)
+          acc = None
         if primary:
           print(f'validation {t.best_metric} not improved since step {best.step} '
                 f'({t.patience} validations): training ends at step {done}')
@@ -497,16 +508,16 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   summary = dict(step=final, workdir=str(workdir), data_dir=str(data_dir),
                  data_on_device=bool(on_device), devices=len(devices),
                  processes=jax.process_count())
+  summary.update(stopped_early=bool(stopped))
   if final >= t.num_steps or stopped:
-    if stopped:
-      summary.update(stopped_early=True)
     if manager.latest_step() != final:
       _save(manager, digests, final, state, force=True)
       manager.wait_until_finished()
     val = evaluate(config, state.params, val_source, mesh, 0, eval_fn)
     _log_eval(log, writer, final, val)
     # The last step is offered on the periodic evaluation's batches, like the others.
-    if best.enabled and (best.step is None or best.step < final):
+    # (An early stop's step was offered when its validation stopped training.)
+    if best.enabled and not stopped and (best.step is None or best.step < final):
       whole = t.eval_batches <= 0 or t.eval_batches >= len(val_source) // t.eval_batch_size
       best.offer(final, state.params, val if whole else evaluate(
           config, state.params, val_source, mesh, t.eval_batches, eval_fn))
@@ -526,8 +537,9 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
 
 
 CHANGES_FILE = 'config_changes.jsonl'
-# Sections that do not change what training computes (evaluation, pictures).
+# Sections that do not change what training computes (evaluation, pictures), and fields.
 _UNTRAINED = ('eval', 'demo')
+_UNTRAINED_FIELDS = ('train.resume_with_changes', 'data.compression')
 
 
 def _flatten(tree: dict, prefix: str = '') -> dict:
@@ -555,7 +567,7 @@ def _config_changes(config, workdir: pathlib.Path) -> dict:
     return {}
   old = {**ADDED_FIELDS, **_flatten(json.loads(path.read_text()))}
   new = _flatten(json.loads(config.to_json_best_effort()))
-  skip = lambda k: k.split('.')[0] in _UNTRAINED or k == 'train.resume_with_changes'
+  skip = lambda k: k.split('.')[0] in _UNTRAINED or k in _UNTRAINED_FIELDS
   changes = {k: [old.get(k), new.get(k)] for k in sorted(set(old) | set(new))
              if not skip(k) and old.get(k) != new.get(k)}
   if changes and not config.train.get('resume_with_changes', False):
