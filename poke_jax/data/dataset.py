@@ -175,7 +175,7 @@ class Stats:
 # The shards' per-record compression (`data.compression`), as array_record names it:
 # 'zstd:LEVEL', 'snappy' or 'uncompressed'; one record a chunk (random access). TFDS's
 # own is zstd:3, whose final shard writes were the bottleneck of `generate` at 227 x 227
-# (530 pairs/s, 164 MB/s, over a 100K-pair train split's 185 s on one H100's host). On
+# (the 90K-pair train split of 100K pairs in 185 s, 150 MB/s, on one H100's host). On
 # one core of a 2-core AMD EPYC zstd:3 writes 170 to 270 MB/s, zstd:1 1.4x to 1.5x as
 # fast for 10% (64 x 64) to 30% (227 x 227) more disk; snappy's shards at 227 x 227 are
 # 2.5x zstd:3's (experiments/results/shard_compression.md). Readers detect a chunk's
