@@ -29,7 +29,6 @@ def measure(records: list, directory: pathlib.Path, compressions) -> list[dict]:
   total = sum(map(len, records))
   rows = []
   for name in compressions:
-    options = dataset.shard_options(name)
     path = directory / f'{name.replace(":", "")}.array_record'
     writer = dataset.CompressedExampleWriter(name)
     tic = time.perf_counter()
@@ -40,7 +39,7 @@ def measure(records: list, directory: pathlib.Path, compressions) -> list[dict]:
     for start in range(0, len(source), 4096):
       source.__getitems__(list(range(start, min(start + 4096, len(source)))))
     read_s = time.perf_counter() - tic
-    rows.append(dict(compression=name, options=options, write_mb_s=total / write_s / 1e6,
+    rows.append(dict(compression=name, options=writer.options, write_mb_s=total / write_s / 1e6,
                      read_mb_s=total / read_s / 1e6, size_mb=path.stat().st_size / 1e6,
                      raw_mb=total / 1e6))
   return rows

@@ -248,12 +248,13 @@ def test_same_config_same_dataset_whatever_the_compression(tiny_dataset, tmp_pat
       np.testing.assert_array_equal(a[i][key], b[i][key], err_msg=key)
   assert 'already complete' in dataset.generate(config, again)
   # The builder writes its shards with the config's compression.
-  assert dataset.builder(zstd, again)._example_writer().options == 'group_size:1,zstd:3'  # pylint: disable=protected-access
+  writer = dataset.builder(zstd, again)._example_writer()   # pylint: disable=protected-access
+  assert writer.options == 'group_size:1,zstd:3'
   records = [bytes((np.arange(20_000) % 7).astype(np.uint8)) for _ in range(50)]  # 1 MB
   sizes = {}
   for compression in ('uncompressed', 'zstd:1', 'zstd:3'):
     path = tmp_path / f'{compression}.array_record'
-    dataset.CompressedExampleWriter(compression).write(path, ((i, r) for i, r in enumerate(records)))
+    dataset.CompressedExampleWriter(compression).write(path, enumerate(records))
     sizes[compression] = path.stat().st_size
     assert array_record_data_source.ArrayRecordDataSource([str(path)]).__getitems__(
         list(range(len(records)))) == records

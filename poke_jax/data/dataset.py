@@ -181,6 +181,7 @@ class Stats:
 # 2.5x zstd:3's (experiments/results/shard_compression.md). Readers detect a chunk's
 # compression.
 ZSTD_LEVELS = range(-5, 23)
+TFDS_COMPRESSION = 'zstd:3'   # What a stored config without `data.compression` means.
 
 
 def shard_options(compression: str) -> str:
@@ -247,7 +248,7 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
     return info
 
   def _example_writer(self) -> CompressedExampleWriter:
-    return CompressedExampleWriter(self._poke_config.data.get('compression', 'zstd:3'))
+    return CompressedExampleWriter(self._poke_config.data.get('compression', TFDS_COMPRESSION))
 
   def _split_generators(self, dl_manager):
     del dl_manager
@@ -361,7 +362,7 @@ def validate(config) -> None:
                      f'1 <= min_settle_steps <= settle_steps')
   if config.data.batch_size <= 0:
     raise ValueError(f'data.batch_size={config.data.batch_size} must be positive')
-  shard_options(config.data.get('compression', 'zstd:3'))
+  shard_options(config.data.get('compression', TFDS_COMPRESSION))
 
 
 def generate(config, data_dir: pathlib.Path) -> str:

@@ -28,12 +28,13 @@ SPECULAR = 0.25
 SHININESS = 24.0
 
 # XLA options of every program that renders (the dataset renderer, the closed-loop
-# episodes' physics-and-render steps, `batched.jitted`'s render, the static hits here). With the GPU autotuner at its default level,
-# compiling the renderer of some (pool, batch of worlds) never ends in practice: on one
-# H100 at 227 x 227, pool 2's for 125 or 250 worlds ran past 40 s where its other batches
-# compile in 1 to 8 s, and one H200 at 64 x 64 spent over 9 minutes on pool 1's for 834
-# worlds; at level 0 pool 2's for 250 compiled in 1.6 s
-# (experiments/results/render_compile_h100/). The option means nothing on a CPU.
+# episodes' physics-and-render steps, `batched.jitted`'s render, the static hits here).
+# With the GPU autotuner at its default level, compiling the renderer of some (pool,
+# batch of worlds) never ends in practice: on one H100 at 227 x 227, pool 2's for 125 or
+# 250 worlds ran past 40 s where its other batches compile in 1 to 8 s, and one H200 at
+# 64 x 64 spent over 9 minutes on pool 1's for 834 worlds; at level 0 pool 2's for 250
+# compiled in 1.6 s (experiments/results/render_compile_h100/). The option means nothing on
+# a CPU.
 COMPILER_OPTIONS = {'xla_gpu_autotune_level': 0}
 
 
@@ -162,8 +163,9 @@ class Renderer:
     def static_hits(params, geom_xpos, geom_xmat):
       return raycast.cast(static_geoms, geom_xpos, geom_xmat, *self.pixel_rays(params))
 
-    self._static_hits = jax.tree_util.tree_map(np.asarray, jax.jit(static_hits, compiler_options=COMPILER_OPTIONS)(
-        self.default_params(), d.geom_xpos, xmat))
+    hits = jax.jit(static_hits, compiler_options=COMPILER_OPTIONS)(
+        self.default_params(), d.geom_xpos, xmat)
+    self._static_hits = jax.tree_util.tree_map(np.asarray, hits)
     plane_normal = xmat[:, :, 2]
     blind = (m.geom_type[self.geom_ids] == mujoco.mjtGeom.mjGEOM_PLANE) & (
         plane_normal[self.geom_ids] @ -self._light_dir >= 0)

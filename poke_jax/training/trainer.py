@@ -254,13 +254,14 @@ def validate(config, num_devices: int) -> None:
   for name in ('num_steps', 'log_every', 'eval_every', 'checkpoint_every', 'keep_checkpoints'):
     if t[name] <= 0:
       raise ValueError(f'train.{name}={t[name]} must be positive')
-  if int(t.get('patience', 0)) != t.get('patience', 0) or t.get('patience', 0) < 0:
-    raise ValueError(f'train.patience={t.patience} must be a whole number of validations '
+  patience = t.get('patience', 0)
+  if int(patience) != patience or patience < 0:
+    raise ValueError(f'train.patience={patience} must be a whole number of validations '
                      f'(0: no early stopping)')
-  if t.get('patience', 0) and not t.best_metric:
+  if patience and not t.best_metric:
     raise ValueError('train.patience needs train.best_metric: early stopping waits for '
                      'the best validation to stop improving')
-  if t.get('patience', 0) and t.eval_every >= t.num_steps:
+  if patience and t.eval_every >= t.num_steps:
     raise ValueError(f'train.patience needs periodic validations: train.eval_every='
                      f'{t.eval_every} must be below train.num_steps={t.num_steps}')
   if t.get('num_examples', 0) < 0:
@@ -486,7 +487,6 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
       if stopped:
         if acc is not None:   # The steps since the last row.
           log_train(done)
-          acc = None
         if primary:
           print(f'validation {t.best_metric} not improved since step {best.step} '
                 f'({t.patience} validations): training ends at step {done}')
@@ -507,8 +507,7 @@ def _train_and_evaluate(config, workdir: pathlib.Path, stop_after: int | None):
   final = int(checkpointing.to_host(state.step))
   summary = dict(step=final, workdir=str(workdir), data_dir=str(data_dir),
                  data_on_device=bool(on_device), devices=len(devices),
-                 processes=jax.process_count())
-  summary.update(stopped_early=bool(stopped))
+                 processes=jax.process_count(), stopped_early=bool(stopped))
   if final >= t.num_steps or stopped:
     if manager.latest_step() != final:
       _save(manager, digests, final, state, force=True)
