@@ -13,7 +13,9 @@
 # on 100K pokes, evaluated in closed loop beside blob and random), framing (camera framing
 # and image size: validation accuracy per head at the main job's scale), pipeline (the
 # pipeline command on $PIPELINE_VARIANT, else $VARIANT, else paper: generate, train, evaluate,
-# timed). experiments/device_together.sh runs poker and pipeline at once.
+# timed), seeds (after pipeline: more seeds of the joint and inverse-only models on its
+# dataset, evaluated together with its run). experiments/device_together.sh runs poker and
+# pipeline at once.
 # MJX's Warp kernels (data.mjx_impl=auto picks them on a GPU) need warp-lang, which travels
 # in two parts over two calls to one warm machine (experiments/pack_warp.sh; carry
 # [".whl", ".wparts/0"] first, then [".wparts/1"]): the parts gather in /tmp/wparts and
@@ -282,6 +284,40 @@ for part in "$@"; do
       for f in pipeline.json pipeline.md metrics.jsonl; do cp $dir/$f "$out/" 2>/dev/null; done
       cp $dir/eval/metrics.json "$out/pipeline_eval.json" 2>/dev/null
       filter < "$out/pipeline.log" | tail -40;;
+    seeds) # After the pipeline part, on its dataset and flags: the runs of $SEED_RUNS
+      # (default "inverse_s0 joint_s1 inverse_s1"; MODEL_sSEED, MODEL joint or inverse, the
+      # latter with model.fwd_weight=0) trained one after another in /tmp/seeds/NAME as the
+      # pipeline trained its own, then evaluated together with the pipeline's run (as
+      # joint_s0) on its suites, planners and tasks (`evaluate --workdirs`). Each run's
+      # metrics.jsonl and best.json to $OUT/seeds_NAME_*, the log to $OUT/seeds.log, wall
+      # times to $OUT/seeds_times.txt, the evaluation to $OUT/seeds_eval.json. Runs that
+      # finished in an earlier call on the same machine are kept.
+      out=${OUT:-/tmp}; variant=${PIPELINE_VARIANT:-${VARIANT:-paper}}; pdir=/tmp/pipeline_$variant
+      export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
+      ls $pdir/data/poke_dataset/*/dataset_info.json > /dev/null 2>&1 \
+        || { echo "$pdir/data holds no complete dataset: run the pipeline part first" | tee -a "$out/seeds_times.txt"; continue; }
+      mkdir -p /tmp/seeds; ln -sfn $pdir /tmp/seeds/joint_s0
+      dirs=/tmp/seeds/joint_s0
+      for name in ${SEED_RUNS:-inverse_s0 joint_s1 inverse_s1}; do
+        model=${name%_s*}; seed=${name##*_s}; start=$SECONDS
+        [ "$model" = inverse ] && extra=--config.model.fwd_weight=0 || extra=
+        if [ ! -f /tmp/seeds/$name.done ]; then
+          ${PIPELINE_MEM:+env XLA_PYTHON_CLIENT_MEM_FRACTION=$PIPELINE_MEM} python3 -u -m poke_jax.experiments.train \
+            --workdir /tmp/seeds/$name --config=poke_jax/configs/default.py:$variant \
+            --config.train.data_dir=$pdir/data ${PIPELINE_FLAGS:-} --config.seed=$seed $extra \
+            --config.eval.after_training.num_episodes=0 > /tmp/seeds/$name.log 2>&1 \
+            && touch /tmp/seeds/$name.done
+          echo "train $name: $((SECONDS - start)) s, exit $?" | tee -a "$out/seeds_times.txt"
+          filter < /tmp/seeds/$name.log | tail -4 >> "$out/seeds.log"
+        fi
+        for f in metrics.jsonl best.json; do cp /tmp/seeds/$name/$f "$out/seeds_${name}_$f" 2>/dev/null; done
+        [ -f /tmp/seeds/$name.done ] && dirs=$dirs,/tmp/seeds/$name
+      done
+      start=$SECONDS
+      python3 -u -m poke_jax.experiments.evaluate --workdirs "$dirs" --out /tmp/seeds/eval \
+        --config=poke_jax/configs/default.py:$variant ${PIPELINE_FLAGS:-} 2>&1 | filter | tee -a "$out/seeds.log"
+      cp /tmp/seeds/eval/metrics.json "$out/seeds_eval.json"
+      echo "evaluate $dirs: $((SECONDS - start)) s" | tee -a "$out/seeds_times.txt";;
     generate) python3 -m poke_jax.experiments.generate --workdir /tmp/gen --config.data.backend=mjx \
         --config.data.num_pokes=100000 --config.data.batch_size=8192 2>&1 | tail -2 | filter;;
   esac

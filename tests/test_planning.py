@@ -33,10 +33,12 @@ def eval_config():
 
 @pytest.fixture(scope='session')
 def evaluation(eval_config, tmp_path_factory):
-  """(results, out_dir) of every planner but forward_search on near and far, untrained."""
+  """(results, out_dir) of every planner but forward_search on one near and one far task,
+  untrained: the two suites share a poke budget, so they run as one batch of 2, the batch
+  size the tests below run their episodes at."""
   out = tmp_path_factory.mktemp('eval')
   params = planners.dummy_params(eval_config)
-  results = runner.evaluate(eval_config, params, out, ('near', 'far'), PLANNERS, 2,
+  results = runner.evaluate(eval_config, params, out, ('near', 'far'), PLANNERS, 1,
                             verbose=False, release=False)   # Later tests reuse them.
   return results, out
 
@@ -47,11 +49,12 @@ def test_several_models_share_tasks_and_programs(evaluation, eval_config):
   results, _ = evaluation
   params = planners.dummy_params(eval_config)
   other = jax.tree_util.tree_map(lambda x: -x, params)
-  both = runner.evaluate_models(eval_config, {'a': params, 'b': other}, None, ('near',),
-                                ('greedy', 'random'), 2, verbose=False, release=False)
+  both = runner.evaluate_models(eval_config, {'a': params, 'b': other}, None, ('near', 'far'),
+                                ('greedy', 'random'), 1, verbose=False, release=False)
   assert list(both['near']) == ['greedy@a', 'greedy@b', 'random']
-  assert both['near']['greedy@a']['episodes'] == results['near']['greedy']['episodes']
-  assert both['near']['random']['episodes'] == results['near']['random']['episodes']
+  for suite in ('near', 'far'):
+    assert both[suite]['greedy@a']['episodes'] == results[suite]['greedy']['episodes']
+    assert both[suite]['random']['episodes'] == results[suite]['random']['episodes']
   with pytest.raises(ValueError, match='at least one'):
     runner.evaluate_models(eval_config, {}, None, ('near',), ('greedy',), 2)
 
@@ -158,16 +161,16 @@ def test_metrics_and_pictures_are_written(evaluation):
   for suite in stored.values():
     assert set(suite) == set(PLANNERS)
     for r in suite.values():
-      assert r['num_episodes'] == 2 and sum(r['pokes_histogram']) == 2
+      assert r['num_episodes'] == 1 and sum(r['pokes_histogram']) == 1
       for m in metrics.METRICS:
         assert set(r[m]) == {'mean', 'mean_ci', 'median', 'median_ci'}
-        assert np.isfinite(r[m]['mean']) and len(r['episodes'][m]) == 2
+        assert np.isfinite(r[m]['mean']) and len(r['episodes'][m]) == 1
       # Every planner starts from the same scenes: the start's pose error is the tasks'.
       assert (r['episodes']['initial_pose_error_deg']
               == suite['random']['episodes']['initial_pose_error_deg'])
       assert r['initial_pose_error_deg']['mean'] >= 0
       names = r['episodes']['object']
-      assert sum(o['num_episodes'] for o in r['per_object'].values()) == 2
+      assert sum(o['num_episodes'] for o in r['per_object'].values()) == 1
       assert set(r['per_object']) == set(names)
   for name in ('relative_location_error.png', 'pose_error.png', 'episodes/near_greedy_0.png',
                'episodes/far_blob_0.mp4'):
@@ -280,6 +283,23 @@ def test_single_poke_suite_allows_one_poke(eval_config):
     traj = episodes.run(world, name, eval_config, params, tasks)
     assert np.all(traj['num_pokes'] <= 1), name
   assert np.all(traj['num_pokes'] == 1)     # blob pokes near goals: they are over 1 cm off.
+
+
+def test_suites_of_one_poke_budget_run_as_one_batch_each_with_its_own_keys(eval_config):
+  """`near` (8 pokes) and `single` (1) do not share a batch: each suite's episodes are the
+  very ones `episodes.run` gives its tasks alone, random pokes drawn from the same keys."""
+  params = planners.dummy_params(eval_config)
+  results = runner.evaluate_models(eval_config, {None: params}, None, ('near', 'single'),
+                                   ('random',), 2, verbose=False, release=False)
+  for suite in ('near', 'single'):
+    world, tasks = runner.suite_tasks(eval_config, suite, 2)
+    alone = episodes.run(world, 'random', eval_config, params, tasks, seed=eval_config.eval.seed)
+    got = results[suite]['random']['episodes']
+    np.testing.assert_array_equal(got['num_pokes'], alone['num_pokes'])
+    per_episode = metrics.episode_metrics(alone, geometry.elongation(world)[
+        np.asarray(tasks.target)] > 1.5, eval_config.eval.success_distance)
+    np.testing.assert_array_equal(got['relative_location_error'],
+                                  per_episode['relative_location_error'])
 
 
 def test_poked_goals_are_where_a_poke_left_the_target(eval_config):
@@ -442,7 +462,7 @@ def test_a_poke_whose_physics_diverges_is_undone(evaluation, eval_config):
   object flung off the table and met by the descending finger): `advance` keeps such an
   episode's state as it was and flags it, and the other episodes poke on. Here episode
   0's target flies at 1e30 m/s, which overflows its step."""
-  del evaluation  # Its programs (2 episodes of `near`) are reused.
+  del evaluation  # Its programs (a batch of 2 episodes) are reused.
   world = runner.suite_world(eval_config, 'near')
   tasks = runner.suite_tasks(eval_config, 'near', 2)[1]
   fns = episodes.physics(world)

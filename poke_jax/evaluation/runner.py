@@ -11,6 +11,15 @@ architecture) in one process: the planners that use a model run once per set, la
 Each suite's tasks come from `tasks.make_suite` with `eval.seed`, spread over the object
 pools `eval.pools` (by default all of the suite's objects), so every planner (and every
 checkpoint) is scored on the same tasks. Planners that need a model get `params`.
+
+In each object pool's world, the suites of one poke budget (`near` and `far`; `single`
+and `poked`) run as one batch of episodes, each suite's episodes with the planners' keys
+they have alone: every physics step is then one program call for all of them, which on
+a GPU, where a step costs about the same for 16 episodes as for 1,000, halves the calls.
+MJX's float rounding depends on a batch's size, and contact amplifies it, so a suite's
+episodes depend on which suites of its budget are evaluated with it (not on the models,
+checkpoints or other planners beside it: `evaluate` of one run and `evaluate_models` of
+several give that run the same episodes).
 """
 
 from __future__ import annotations
@@ -21,6 +30,8 @@ import os
 import pathlib
 from typing import Sequence
 
+import jax
+import jax.numpy as jnp
 import ml_collections
 import numpy as np
 
@@ -127,8 +138,17 @@ def _threads(num_pools: int) -> int:
   return max(1, min(num_pools, (os.cpu_count() or 1) // 4))
 
 
-def _concat(trajectories: Sequence[dict]) -> dict:
-  return {k: np.concatenate([t[k] for t in trajectories]) for k in trajectories[0]}
+def _concat(parts: Sequence, concatenate=np.concatenate):
+  """Pytrees (trajectories, tasks) joined along their leading (episode) axis."""
+  return jax.tree_util.tree_map(lambda *x: concatenate(x), *parts)
+
+
+def _by_budget(work: Sequence[tuple]) -> list[list[tuple]]:
+  """The (suite, part, tasks) of `work` grouped by their tasks' poke budget, in order."""
+  groups: dict = {}
+  for item in work:
+    groups.setdefault(int(np.max(np.asarray(item[2].budget))), []).append(item)
+  return list(groups.values())
 
 
 def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.Path | None,
@@ -188,12 +208,18 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
     world, work = job
     try:
       out = {}
-      for suite, i, tasks in work:
+      for group in _by_budget(work):
+        # The suites of one poke budget run as one batch: each step's physics is one
+        # program call for all of them. Each suite's episodes keep their own keys.
+        counts = [int(tasks.target.shape[0]) for _, _, tasks in group]
+        tasks = _concat([t for _, _, t in group], jnp.concatenate)
+        keys = jnp.concatenate([episodes.episode_keys(ev.seed, n) for n in counts])
         for planner in planners:
           sets = models.items() if planners_lib.uses_model(planner) else [(None, first)]
           for name, params in sets:
-            out[suite, label(planner, name), i] = episodes.run(world, planner, config, params,
-                                                               tasks, seed=ev.seed)
+            traj = episodes.run(world, planner, config, params, tasks, keys=keys)
+            for (suite, i, _), part in zip(group, episodes.split(traj, counts)):
+              out[suite, label(planner, name), i] = part
       return out
     finally:
       if release:

@@ -111,8 +111,20 @@ def planner_index(name: str) -> jax.Array:
   return jnp.int32(planners_lib.JITTED.index(name))
 
 
+def episode_keys(seed: int, num: int) -> jax.Array:
+  """The planners' base keys [num] of a batch of `num` episodes run with `seed`."""
+  return jax.random.split(jax.random.key(seed), num)
+
+
+def split(traj: dict, counts) -> list[dict]:
+  """`run`'s trajectories of a batch cut into consecutive blocks of `counts` episodes."""
+  edges = np.cumsum(counts)[:-1]
+  parts = {k: np.split(v, edges) for k, v in traj.items()}
+  return [{k: v[i] for k, v in parts.items()} for i in range(len(counts))]
+
+
 def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.Task,
-        seed: int = 0) -> dict:
+        seed: int = 0, keys: jax.Array | None = None) -> dict:
   """Runs planner `name` on every task of a batch; returns the trajectories as numpy:
   images [B, max_pokes + 1, H, W, 3] (before each step, then the final image), actions
   [B, max_pokes, 4], executed [B, max_pokes], num_pokes [B], `diverged` [B] (an episode
@@ -123,7 +135,8 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
   the goal (`goal_*`), the goal images and the tasks' poke budgets, and the target's
   positions [B, max_pokes + 1, 3] before each step and at the end. Steps after every
   episode has ended repeat the final image with no poke executed. `seed` draws the
-  planners' keys (one per episode and step)."""
+  planners' keys (one per episode and step), unless `keys` [B] gives each episode's base
+  key (`episode_keys`), as when several suites run as one batch."""
   max_pokes = config.eval.max_pokes
   fns = physics(world)
   states, first = fns['begin'](tasks)
@@ -137,8 +150,8 @@ def run(world: world_lib.PokeWorld, name: str, config, params, tasks: tasks_lib.
         jnp.asarray, blob_act(np.asarray(frame.rgb)) + (np.full(b, -1, np.int32),))
   else:
     fn, which = act_fn(world, config), planner_index(name)
-    keys = jax.vmap(lambda k: jax.random.split(k, max_pokes))(
-        jax.random.split(jax.random.key(seed), b))
+    keys = episode_keys(seed, b) if keys is None else keys
+    keys = jax.vmap(lambda k: jax.random.split(k, max_pokes))(keys)
     act = lambda t, states, frame, missed: fn(params, states, frame, first['goal_rgb'],
                                               target, first['goal_pos'], missed, keys[:, t],
                                               which)
