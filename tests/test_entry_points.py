@@ -23,10 +23,11 @@ def _run(*args):
 
 def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   """The whole experiment in one command (tiny config), then the
-  evaluation entry point on its run."""
+  evaluation entry point on its run. One task a suite: `near` and `far` run as one batch of
+  2, whose episode programs the evaluation tests compile into the shared cache."""
   work = tmp_path / 'run'
   out = _run('poke_jax.experiments.pipeline', TINY, f'--workdir={work}',
-             '--config.data.backend=mujoco',
+             '--config.data.backend=mujoco', '--config.eval.num_episodes=1',
              '--config.eval.suites=near,far', '--config.eval.planners=greedy,blob')
   assert out.returncode == 0, out.stderr[-3000:]
   assert 'greedy' in out.stdout and 'blob' in out.stdout and '| total |' in out.stdout
