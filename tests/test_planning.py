@@ -369,6 +369,19 @@ def test_stop_probability_outside_the_unit_interval_is_refused(eval_config):
       runner.validate(config, ('near',), ('greedy',))
 
 
+def test_suites_batch_together_on_accelerators_unless_told(eval_config):
+  """'auto' batches the suites of one budget off the CPU only; an unknown value is refused."""
+  config = eval_config.copy_and_resolve_references()
+  assert runner.batches_suites(config)                  # `tiny` says 'always'.
+  config.eval.batch_suites = 'never'
+  assert not runner.batches_suites(config)
+  config.eval.batch_suites = 'auto'
+  assert runner.batches_suites(config) == (jax.default_backend() != 'cpu')
+  config.eval.batch_suites = 'sometimes'
+  with pytest.raises(ValueError, match="eval.batch_suites='sometimes'"):
+    runner.validate(config, ('near',), ('greedy',))
+
+
 def test_missed_locations_are_kept_until_the_image_changes():
   before = np.zeros((3, 4, 4, 3), np.uint8)
   after = before.copy()

@@ -194,6 +194,11 @@ def eval_config() -> ml_collections.ConfigDict:
       num_episodes=64,              # Tasks per suite (the same for every planner).
       max_pokes=10,
       pools='all',                  # Object pools the tasks spread over ('all' or '0,2').
+      # The suites of one poke budget (near and far; single and poked) as one batch of
+      # episodes: 'always', 'never' or 'auto' (on an accelerator, where a physics step
+      # costs about the same for 30 episodes as for 1,000; not on a CPU, where a batch
+      # costs its size and the merged one runs as long as its longest suite).
+      batch_suites='auto',
       seed=0,
       success_distance=0.03,        # m: an episode succeeds if the object ends this close.
       oracle_stop=0.01,             # m: the oracle and blob planners stop this close.
@@ -288,6 +293,7 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.eval.forward_search.num_uniform = 4
     config.eval.filmstrips = 1
     config.eval.after_training.num_episodes = 2
+    config.eval.batch_suites = 'always'  # As on a GPU, so that the tests run it.
   elif variant == 'paper':
     config.render.height = config.render.width = 227
     config.model.encoder = ml_collections.ConfigDict(dict(

@@ -12,14 +12,16 @@ Each suite's tasks come from `tasks.make_suite` with `eval.seed`, spread over th
 pools `eval.pools` (by default all of the suite's objects), so every planner (and every
 checkpoint) is scored on the same tasks. Planners that need a model get `params`.
 
-In each object pool's world, the suites of one poke budget (`near` and `far`; `single`
-and `poked`) run as one batch of episodes, each suite's episodes with the planners' keys
-they have alone: every physics step is then one program call for all of them, which on
-a GPU, where a step costs about the same for 16 episodes as for 1,000, halves the calls.
-MJX's float rounding depends on a batch's size, and contact amplifies it, so a suite's
-episodes depend on which suites of its budget are evaluated with it (not on the models,
-checkpoints or other planners beside it: `evaluate` of one run and `evaluate_models` of
-several give that run the same episodes).
+On an accelerator (`eval.batch_suites`, 'auto'), in each object pool's world, the
+suites of one poke budget (`near` and `far`; `single` and `poked`) run as one batch of
+episodes, each suite's episodes with the planners' keys they have alone: every physics
+step is then one program call for all of them, which on a GPU, where a step costs about
+the same for 16 episodes as for 1,000, halves the calls. On a CPU each suite runs alone:
+there a batch costs its size, and a merged one runs as long as its longest suite. MJX's
+float rounding depends on a batch's size, and contact amplifies it, so a suite's episodes
+depend on which suites of its budget are evaluated with it, and on the setting (not on
+the models, checkpoints or other planners beside it: `evaluate` of one run and
+`evaluate_models` of several give that run the same episodes).
 """
 
 from __future__ import annotations
@@ -124,6 +126,7 @@ def validate(config, suites: Sequence[str], planners: Sequence[str]) -> None:
   if config.eval.max_pokes <= 0:
     raise ValueError(f'eval.max_pokes={config.eval.max_pokes} must be positive')
   symmetry.check(config.eval.get('symmetry', 'none'), config, 'eval.symmetry')
+  batches_suites(config)   # Raises on an unknown value.
   impl = config.eval.get('mjx_impl', 'jax')
   if impl not in ('auto',) + mjx_impl.IMPLS:
     raise ValueError(f"eval.mjx_impl={impl!r}: choose 'auto', 'jax' or 'warp'")
@@ -143,8 +146,22 @@ def _concat(parts: Sequence, concatenate=np.concatenate):
   return jax.tree_util.tree_map(lambda *x: concatenate(x), *parts)
 
 
-def _by_budget(work: Sequence[tuple]) -> list[list[tuple]]:
-  """The (suite, part, tasks) of `work` grouped by their tasks' poke budget, in order."""
+BATCH_SUITES = ('auto', 'always', 'never')
+
+
+def batches_suites(config) -> bool:
+  """Whether the suites of one poke budget run as one batch (`eval.batch_suites`)."""
+  value = config.eval.get('batch_suites', 'auto')
+  if value not in BATCH_SUITES:
+    raise ValueError(f"eval.batch_suites={value!r}: choose 'auto', 'always' or 'never'")
+  return value == 'always' or (value == 'auto' and jax.default_backend() != 'cpu')
+
+
+def _by_budget(work: Sequence[tuple], together: bool = True) -> list[list[tuple]]:
+  """The (suite, part, tasks) of `work` grouped by their tasks' poke budget, in order
+  (each alone unless `together`)."""
+  if not together:
+    return [[item] for item in work]
   groups: dict = {}
   for item in work:
     groups.setdefault(int(np.max(np.asarray(item[2].budget))), []).append(item)
@@ -204,11 +221,13 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
     for i, (world, tasks) in enumerate(suite_parts):
       jobs.setdefault(id(world), (world, []))[1].append((suite, i, tasks))
 
+  together = batches_suites(config)
+
   def run_world(job):
     world, work = job
     try:
       out = {}
-      for group in _by_budget(work):
+      for group in _by_budget(work, together):
         # The suites of one poke budget run as one batch: each step's physics is one
         # program call for all of them. Each suite's episodes keep their own keys.
         counts = [int(tasks.target.shape[0]) for _, _, tasks in group]
