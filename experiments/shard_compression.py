@@ -20,7 +20,6 @@ import tempfile
 import time
 
 from array_record.python import array_record_data_source
-from array_record.python import array_record_module
 
 from poke_jax.data import dataset
 

@@ -228,8 +228,8 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
     try:
       out = {}
       for group in _by_budget(work, together):
-        # The suites of one poke budget run as one batch: each step's physics is one
-        # program call for all of them. Each suite's episodes keep their own keys.
+        # One batch (a suite, or the suites of one poke budget): each step's physics is
+        # one program call for all of it; each suite's episodes keep their own keys.
         counts = [int(tasks.target.shape[0]) for _, _, tasks in group]
         tasks = _concat([t for _, _, t in group], jnp.concatenate)
         keys = jnp.concatenate([episodes.episode_keys(ev.seed, n) for n in counts])
