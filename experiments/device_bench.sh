@@ -13,8 +13,9 @@
 # on 100K pokes, evaluated in closed loop beside blob and random), framing (camera framing
 # and image size: validation accuracy per head at the main job's scale), pipeline (the
 # pipeline command on $PIPELINE_VARIANT, else $VARIANT, else paper: generate, train, evaluate,
-# timed), seeds (after pipeline: more seeds of the joint and inverse-only models on its
-# dataset, evaluated together with its run). experiments/device_together.sh runs poker and
+# timed), seeds (more seeds of the joint and inverse-only models on the pipeline's
+# dataset, generated first where the pipeline part has not run, evaluated together with
+# the pipeline's run where it has). experiments/device_together.sh runs poker and
 # pipeline at once.
 # MJX's Warp kernels (data.mjx_impl=auto picks them on a GPU) need warp-lang, which travels
 # in two parts over two calls to one warm machine (experiments/pack_warp.sh; carry
@@ -284,20 +285,33 @@ for part in "$@"; do
       for f in pipeline.json pipeline.md metrics.jsonl; do cp $dir/$f "$out/" 2>/dev/null; done
       cp $dir/eval/metrics.json "$out/pipeline_eval.json" 2>/dev/null
       filter < "$out/pipeline.log" | tail -40;;
-    seeds) # After the pipeline part, on its dataset and flags: the runs of $SEED_RUNS
-      # (default "inverse_s0 joint_s1 inverse_s1"; MODEL_sSEED, MODEL joint or inverse, the
-      # latter with model.fwd_weight=0) trained one after another in /tmp/seeds/NAME as the
-      # pipeline trained its own, then evaluated together with the pipeline's run (as
-      # joint_s0) on its suites, planners and tasks (`evaluate --workdirs`). Each run's
-      # metrics.jsonl and best.json to $OUT/seeds_NAME_*, the log to $OUT/seeds.log, wall
-      # times to $OUT/seeds_times.txt, the evaluation to $OUT/seeds_eval.json. Runs that
-      # finished in an earlier call on the same machine are kept.
+    seeds) # On the pipeline part's dataset and flags: the runs of $SEED_RUNS (default
+      # "inverse_s0 joint_s1 inverse_s1"; MODEL_sSEED, MODEL joint or inverse, the latter
+      # with model.fwd_weight=0) trained one after another in /tmp/seeds/NAME as the
+      # pipeline trains its own, then evaluated together (`evaluate --workdirs`) on its
+      # suites, planners and tasks, with the pipeline's run as joint_s0 where the pipeline
+      # part has run. Without the pipeline part, the dataset is generated first, as the
+      # pipeline's generate stage makes it (/tmp/pipeline_VARIANT/data; the SHA-256 of its
+      # first train shards in $OUT/seeds_data_sha256.txt). With $SEED_EXTRA set, the runs
+      # trained here are evaluated once more for each of its flag sets, into
+      # $OUT/seeds_eval_extraN.json. Each run's metrics.jsonl and best.json to
+      # $OUT/seeds_NAME_*, the log to $OUT/seeds.log, wall times to $OUT/seeds_times.txt,
+      # the evaluation to $OUT/seeds_eval.json. Runs that finished in an earlier call on
+      # the same machine are kept.
       out=${OUT:-/tmp}; variant=${PIPELINE_VARIANT:-${VARIANT:-paper}}; pdir=/tmp/pipeline_$variant
       export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
-      ls $pdir/data/poke_dataset/*/dataset_info.json > /dev/null 2>&1 \
-        || { echo "$pdir/data holds no complete dataset: run the pipeline part first" | tee -a "$out/seeds_times.txt"; continue; }
-      mkdir -p /tmp/seeds; ln -sfn $pdir /tmp/seeds/joint_s0
-      dirs=/tmp/seeds/joint_s0
+      if ! ls $pdir/data/poke_dataset/*/dataset_info.json > /dev/null 2>&1; then
+        start=$SECONDS
+        ${PIPELINE_MEM:+env XLA_PYTHON_CLIENT_MEM_FRACTION=$PIPELINE_MEM} python3 -u -m poke_jax.experiments.generate \
+          --workdir $pdir --config=poke_jax/configs/default.py:$variant ${PIPELINE_FLAGS:-} > /tmp/seeds_generate.log 2>&1
+        status=$?
+        tr '\r' '\n' < /tmp/seeds_generate.log | filter | tail -4 | tee -a "$out/seeds.log"
+        echo "generate: $((SECONDS - start)) s, exit $status" | tee -a "$out/seeds_times.txt"
+        [ $status = 0 ] || { cp /tmp/seeds_generate.log "$out/"; continue; }
+        (cd $pdir/data && sha256sum $(find . -name '*train*array_record*' | sort | head -3)) > "$out/seeds_data_sha256.txt"
+      fi
+      mkdir -p /tmp/seeds; dirs=; trained=
+      if [ -f $pdir/pipeline.json ]; then ln -sfn $pdir /tmp/seeds/joint_s0; dirs=/tmp/seeds/joint_s0; fi
       for name in ${SEED_RUNS:-inverse_s0 joint_s1 inverse_s1}; do
         model=${name%_s*}; seed=${name##*_s}; start=$SECONDS
         [ "$model" = inverse ] && extra=--config.model.fwd_weight=0 || extra=
@@ -311,13 +325,27 @@ for part in "$@"; do
           filter < /tmp/seeds/$name.log | tail -4 >> "$out/seeds.log"
         fi
         for f in metrics.jsonl best.json; do cp /tmp/seeds/$name/$f "$out/seeds_${name}_$f" 2>/dev/null; done
-        [ -f /tmp/seeds/$name.done ] && dirs=$dirs,/tmp/seeds/$name
+        [ -f /tmp/seeds/$name.done ] && trained=$trained${trained:+,}/tmp/seeds/$name
       done
+      dirs=$dirs${dirs:+${trained:+,}}$trained
+      [ -n "$dirs" ] || { echo "no run to evaluate" | tee -a "$out/seeds_times.txt"; continue; }
       start=$SECONDS
       python3 -u -m poke_jax.experiments.evaluate --workdirs "$dirs" --out /tmp/seeds/eval \
         --config=poke_jax/configs/default.py:$variant ${PIPELINE_FLAGS:-} 2>&1 | filter | tee -a "$out/seeds.log"
       cp /tmp/seeds/eval/metrics.json "$out/seeds_eval.json"
-      echo "evaluate $dirs: $((SECONDS - start)) s" | tee -a "$out/seeds_times.txt";;
+      echo "evaluate $dirs: $((SECONDS - start)) s" | tee -a "$out/seeds_times.txt"
+      # $SEED_EXTRA: evaluations of the runs trained here alone, each its own set of
+      # evaluate flags (the eval section's: repeated tuple flags add up, so they stand
+      # instead of $PIPELINE_FLAGS), sets separated by ' / '.
+      i=0
+      while read -r flagset; do
+        [ -n "$flagset" ] && [ -n "$trained" ] || continue
+        i=$((i + 1)); start=$SECONDS
+        python3 -u -m poke_jax.experiments.evaluate --workdirs "$trained" --out /tmp/seeds/eval_extra$i \
+          --config=poke_jax/configs/default.py:$variant $flagset 2>&1 | filter | tee -a "$out/seeds.log"
+        cp /tmp/seeds/eval_extra$i/metrics.json "$out/seeds_eval_extra$i.json"
+        echo "evaluate $trained with $flagset: $((SECONDS - start)) s" | tee -a "$out/seeds_times.txt"
+      done < <(echo "${SEED_EXTRA:-}" | sed 's| / |\n|g');;
     generate) python3 -m poke_jax.experiments.generate --workdir /tmp/gen --config.data.backend=mjx \
         --config.data.num_pokes=100000 --config.data.batch_size=8192 2>&1 | tail -2 | filter;;
   esac
