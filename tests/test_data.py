@@ -340,17 +340,38 @@ def test_show_data_without_dataset(tmp_path):
   assert 'no complete poke dataset' in result.stderr
 
 
-def test_large_splits_spill_to_disk_without_tensorflow(tiny_dataset, tmp_path, monkeypatch):
-  """Past the shuffler's memory buffer TFDS writes temporary files; no TensorFlow needed."""
-  from tensorflow_datasets.core import shuffle
-  monkeypatch.setattr(shuffle, 'MAX_MEM_BUFFER_SIZE', 10_000)
-  config, data_dir, _ = tiny_dataset
+def test_shards_hold_the_pairs_in_the_order_they_are_made(tmp_path, monkeypatch):
+  """Two object pools in batches of 4 episodes: the pools take turns batch by batch, each
+  split's pairs are stored in that order over the shards `shard_sizes` gives, and nothing
+  imports TensorFlow."""
+  config = default.get_config('tiny')
+  with config.unlocked():
+    config.data.backend = 'mujoco'
+    config.data.batch_size = 4
+    config.sim.pool_size = 2          # cube, block | can, hammer
+  pair_bytes = 2 * 3 * config.render.height * config.render.width
+  monkeypatch.setattr(dataset, 'SHARD_BYTES', 5 * pair_bytes)   # 5 pairs a shard at most
   dataset.generate(config, tmp_path)
   assert 'tensorflow' not in sys.modules
-  a, b = dataset.load(data_dir)['train'], dataset.load(tmp_path)['train']
-  assert len(a) == len(b)
-  for i in range(0, len(a), 7):
-    np.testing.assert_array_equal(a[i]['image_after'], b[i]['image_after'])
+  splits, per_episode = dataset.episode_splits(config), config.data.pokes_per_episode
+  made = []   # (episode, step) in the order they are made: pool 0's batch, pool 1's, ...,
+  ids = np.sort(np.concatenate(list(splits.values())))   # each batch step by step.
+  by_pool = [ids[ids % 2 == pool] for pool in range(2)]
+  for turn in range(max(len(p) for p in by_pool) // 4 + 1):
+    for pool_ids in by_pool:
+      made += [(int(e), s) for s in range(per_episode) for e in pool_ids[4 * turn:4 * turn + 4]]
+  version_dir = tmp_path / dataset.NAME / str(dataset.PokeDataset.VERSION)
+  for name, source in dataset.load(tmp_path).items():
+    split_ids = set(splits[name].tolist())
+    want = [(e, s) for e, s in made if e in split_ids]
+    got = [(int(source[i]['episode_id']), int(source[i]['step'])) for i in range(len(source))]
+    assert got == want, name
+    assert [int(source[i]['pool']) for i in range(len(source))] == [e % 2 for e, _ in want]
+    sizes = dataset.shard_sizes(config, len(want))
+    assert max(sizes) <= 5 and sum(sizes) == len(want)
+    assert len(list(version_dir.glob(f'{dataset.NAME}-{name}.array_record-*'))) == len(sizes)
+  train_pools = [e % 2 for e, _ in made if e in set(splits['train'].tolist())]
+  assert set(train_pools[:len(train_pools) // 2]) == {0, 1}   # Both pools in each half.
 
 
 @pytest.mark.slow

@@ -358,3 +358,14 @@ def test_paced_steps_with_an_all_reduce_run_on_cpu_devices():
   assert run.returncode == 0, run.stderr[-2000:]
   devices, total = run.stdout.split()
   assert devices == '2' and np.isfinite(float(total))
+
+
+def test_a_partial_validation_spreads_its_batches_over_the_split():
+  whole = trainer.validation_batches(100, 8)
+  assert whole == [range(8 * i, 8 * i + 8) for i in range(12)]
+  assert trainer.validation_batches(100, 8, 12) == whole == trainer.validation_batches(100, 8, 50)
+  spread = trainer.validation_batches(100, 8, 3)
+  assert [r.start for r in spread] == [0, 46, 92] and spread[-1].stop == 100
+  one = trainer.validation_batches(100, 8, 1)
+  assert one == [range(0, 8)]
+  assert trainer.validation_batches(5, 8) == []

@@ -11,7 +11,9 @@ metadata; `check_existing` refuses to mix datasets of different configs.
 
 from __future__ import annotations
 
+import collections
 import errno
+import functools
 import json
 import math
 import os
@@ -32,7 +34,6 @@ from poke_jax import locks
 from poke_jax import prefetch
 from poke_jax import timing
 from poke_jax.data import collect
-from poke_jax.data import tfds_compat
 from poke_jax.sim import mjx_impl
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import scene
@@ -40,7 +41,6 @@ from poke_jax.sim import world as world_lib
 from poke_jax.sim import worlds
 
 NAME = 'poke_dataset'
-tfds_compat.install()
 SPLITS = ('train', 'validation', 'test')
 
 
@@ -174,8 +174,8 @@ class Stats:
 
 # The shards' per-record compression (`data.compression`), as array_record names it:
 # 'zstd:LEVEL', 'snappy' or 'uncompressed'; one record a chunk (random access). TFDS's
-# own is zstd:3, whose final shard writes were the bottleneck of `generate` at 227 x 227
-# (the 90K-pair train split of 100K pairs in 185 s, 150 MB/s, on one H100's host). On
+# own is zstd:3, which writes 150 MB/s on one H100's host at 227 x 227 (the 90K-pair
+# train split of 100K pairs in 185 s, where TFDS wrote it after the simulation). On
 # one core of a 2-core AMD EPYC zstd:3 writes 170 to 270 MB/s, zstd:1 1.4x to 1.5x as
 # fast for 10% (64 x 64) to 30% (227 x 227) more disk; snappy's shards at 227 x 227 are
 # 2.5x zstd:3's (experiments/results/shard_compression.md). Readers detect a chunk's
@@ -196,7 +196,7 @@ def shard_options(compression: str) -> str:
 
 
 class CompressedExampleWriter(writer_lib.ExampleWriter):
-  """TFDS's array_record `ExampleWriter` (which writes each final shard), with the
+  """TFDS's array_record `ExampleWriter` (which writes each shard), with the
   shards' compression chosen (`shard_options`): the builder's `_example_writer`, the seam
   TFDS gives for it."""
 
@@ -214,17 +214,54 @@ class CompressedExampleWriter(writer_lib.ExampleWriter):
     return None   # array_record shards need no record positions (as TFDS's own writer).
 
 
-class PokeDataset(tfds.core.GeneratorBasedBuilder):
-  """Random pokes: (image_before, image_after, poke) with labels and ground truth."""
+# Pairs a shard holds at most: about SHARD_BYTES of images (`shard_sizes`).
+SHARD_BYTES = 256 << 20
 
-  VERSION = tfds.core.Version('1.3.0')
+
+def shard_sizes(config, num_examples: int) -> list[int]:
+  """The examples of each shard of a split of `num_examples`: as even as they come, each
+  with about `SHARD_BYTES` of image bytes at most (two images a pair)."""
+  pair_bytes = 2 * 3 * config.render.height * config.render.width
+  per_shard = max(1, SHARD_BYTES // pair_bytes)
+  shards = max(1, math.ceil(num_examples / per_shard))
+  return [len(part) for part in np.array_split(np.arange(num_examples), shards)]
+
+
+class _SplitStreams:
+  """The examples of every split from one stream of (split, key, example), split by
+  split: `take(split, n)` yields the next n of `split`, keeping the other splits'
+  examples that come before them until their own `take`."""
+
+  def __init__(self, stream):
+    self._stream = stream
+    self._waiting = collections.defaultdict(collections.deque)
+
+  def take(self, split: str, n: int):
+    waiting = self._waiting[split]
+    for _ in range(n):
+      while not waiting:
+        name, key, ex = next(self._stream)   # StopIteration here would be a lost example.
+        self._waiting[name].append((key, ex))
+      yield waiting.popleft()
+
+
+class PokeDataset(tfds.core.ShardBasedBuilder):
+  """Random pokes: (image_before, image_after, poke) with labels and ground truth.
+
+  Each split's shards are written as its pairs are made, in the order they are made
+  (`_simulated_batches`): no example is written twice or read back before the last
+  shard, so the writer keeps pace with the simulation instead of following it."""
+
+  VERSION = tfds.core.Version('1.4.0')
   RELEASE_NOTES = {'1.0.0': 'First release.',
                    '1.1.0': 'Images stored as raw bytes (were int64 lists).',
                    '1.2.0': "'no_poke' labels pairs in which no object moved "
                             "data.no_poke_distance; 'executed' says whether a poke ran.",
                    '1.3.0': 'A poke whose physics diverged is undone (a step without a poke); '
                             "the C engine no longer resets a diverged world to the model's "
-                            'initial positions.'}
+                            'initial positions.',
+                   '1.4.0': 'Shards hold the pairs in the order they are made (object pools '
+                            'in turn, batch by batch), not shuffled by key; the same pairs.'}
 
   def __init__(self, poke_config: ml_collections.ConfigDict | None = None, **kwargs):
     """`poke_config` None (as from `tfds.data_source`) reads it from the built dataset."""
@@ -250,32 +287,22 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
   def _example_writer(self) -> CompressedExampleWriter:
     return CompressedExampleWriter(self._poke_config.data.get('compression', TFDS_COMPRESSION))
 
-  def _split_generators(self, dl_manager):
+  def _shard_iterators_per_split(self, dl_manager):
+    """Each split's shards (`shard_sizes`), train first, all fed by one simulation of
+    every split (`_simulate`): TFDS writes train's shards as the pairs come, holding the
+    held-out splits' pairs, made beside them, until their own shards."""
     del dl_manager
+    per_episode = self._poke_config.data.pokes_per_episode
     splits = {name: ids for name, ids in episode_splits(self._poke_config).items() if len(ids)}
-    self._pending = {name: [] for name in splits}
-    self._simulated = False
-    return {name: self._generate_examples(name, splits) for name in splits}
-
-  def _generate_examples(self, split, splits):
-    """Split `split`'s examples. The first split's generator simulates every split, pool
-    by pool, in batches of one size per pool (so each jitted function compiles once per
-    pool, not once per split and remainder); the other splits' examples (the held-out
-    ones, as train comes first) wait in memory for their generators."""
-    if not self._simulated:
-      self._simulated = True
-      for name, key, ex in self._simulate(splits):
-        if name == split:
-          yield key, ex
-        else:
-          self._pending[name].append((key, ex))
-    pending, self._pending[split] = self._pending[split], []
-    yield from pending
+    streams = _SplitStreams(self._simulate(splits))
+    return {name: [functools.partial(streams.take, name, n)
+                   for n in shard_sizes(self._poke_config, len(ids) * per_episode)]
+            for name, ids in splits.items()}
 
   def _simulate(self, splits):
     """(split, key, example) of every split's examples, in a fixed order. The batches are
     simulated and rendered in a background thread one batch ahead of the writer, which
-    serializes the last one meanwhile (`prefetch.Background`)."""
+    serializes and writes the last one meanwhile (`prefetch.Background`)."""
     split_of = {int(e): name for name, ids in splits.items() for e in ids}
     batches = prefetch.Background(self._simulated_batches(np.fromiter(split_of, np.int64)))
     try:
@@ -291,30 +318,34 @@ class PokeDataset(tfds.core.GeneratorBasedBuilder):
       batches.close()
 
   def _simulated_batches(self, episode_ids: np.ndarray):
-    """The examples of `episode_ids`, a list per batch: pool by pool, in batches of one
-    size per pool (so each jitted function compiles once per pool)."""
+    """The examples of `episode_ids`, a list per batch, each batch of one object pool and
+    of one size per pool (so each jitted function compiles once per pool), the pools in
+    turn: every stretch of a split holds all pools alike."""
     cfg = self._poke_config
     pools = world_lib.num_pools(cfg.sim)
     episode_ids = np.sort(episode_ids)
     bar = tqdm.tqdm(total=len(episode_ids) * cfg.data.pokes_per_episode,
                     desc=f'simulating ({self._backend})', unit='pair')
+    batches = {}   # pool -> (batch size, the starts of its batches in its episode ids)
     for pool in range(pools):
       ids = episode_ids[episode_ids % pools == pool]
-      if not len(ids):
-        continue
-      tic = time.perf_counter()
-      if pool not in self._collectors:
-        self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
-      collector = self._collectors[pool]
-      size = math.ceil(len(ids) / math.ceil(len(ids) / cfg.data.batch_size))
-      for start in range(0, len(ids), size):
-        batch = list(collector.episodes(ids[start:start + size], pad_to=size))
+      if len(ids):
+        size = math.ceil(len(ids) / math.ceil(len(ids) / cfg.data.batch_size))
+        batches[pool] = (ids, size, range(0, len(ids), size))
+    for turn in range(max((len(b[2]) for b in batches.values()), default=0)):
+      for pool, (ids, size, starts) in batches.items():
+        if turn >= len(starts):
+          continue
+        tic = time.perf_counter()
+        if pool not in self._collectors:
+          self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
+        batch = list(self._collectors[pool].episodes(ids[starts[turn]:starts[turn] + size],
+                                                     pad_to=size))
         self.stats.simulate_s += time.perf_counter() - tic
         for ex in batch:
           self.stats.add(ex)
         bar.update(len(batch))
         yield batch
-        tic = time.perf_counter()
     self.stats.diverged = sum(c.diverged for c in self._collectors.values())
     bar.close()
 

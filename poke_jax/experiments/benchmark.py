@@ -105,7 +105,7 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
 
 def benchmark_write(config, size: int, pairs: int) -> dict:
   """Times `PokeDataset.download_and_prepare` on `pairs` canned pairs (all splits) of
-  `size` x `size` images: TFDS's serialization, shuffling and array_record writes."""
+  `size` x `size` images: TFDS's serialization and array_record writes."""
   import tempfile  # pylint: disable=g-import-not-at-top
   from poke_jax.data import dataset  # pylint: disable=g-import-not-at-top
   config = config.copy_and_resolve_references()

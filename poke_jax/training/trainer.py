@@ -282,18 +282,34 @@ def validate(config, num_devices: int) -> None:
                      'the validation split')
 
 
+def validation_batches(size: int, batch_size: int, max_batches: int = 0) -> list[range]:
+  """The pairs of each validation batch of a split of `size`: every full batch in order,
+  or `max_batches` of them spread evenly over the split (disjoint runs from its first
+  pair to its last). A split stores its pairs in the order they are made, and the
+  held-out episodes of each object pool come in that pool's last batches, so the pools
+  follow one another there: a partial validation must see every stretch of the split."""
+  full = size // batch_size
+  n = full if max_batches <= 0 else min(max_batches, full)
+  if n == full:
+    return [range(i * batch_size, (i + 1) * batch_size) for i in range(n)]
+  starts = np.linspace(0, size - batch_size, n).round().astype(int) if n > 1 else [0]
+  return [range(int(s), int(s) + batch_size) for s in starts]
+
+
 def evaluate(config, params, source, mesh, max_batches: int = 0, step=None) -> dict[str, float]:
-  """Mean validation metrics over the full batches (up to `max_batches`) of a split."""
+  """Mean validation metrics over the full batches (up to `max_batches`, spread over the
+  split: `validation_batches`) of a split."""
   bs = config.train.eval_batch_size
-  n = len(source) // bs if max_batches <= 0 else min(max_batches, len(source) // bs)
-  if n == 0:
+  batches = validation_batches(len(source), bs, max_batches)
+  if not batches:
     raise ValueError(f'validation split has {len(source)} pairs, fewer than '
                      f'train.eval_batch_size={bs}')
+  n = len(batches)
   step = step or jax.jit(functools.partial(eval_step, config), compiler_options=step_options())
   sharding = NamedSharding(mesh, P('data'))
   totals, pace = None, Pacer()
-  for i in range(n):
-    batch = global_array(input_pipeline.read(source, range(i * bs, (i + 1) * bs)), sharding)
+  for indices in batches:
+    batch = global_array(input_pipeline.read(source, indices), sharding)
     m = step(params, batch)
     totals = m if totals is None else _add_trees(totals, m)
     pace(totals)
