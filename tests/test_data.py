@@ -338,6 +338,15 @@ def test_show_data_without_dataset(tmp_path):
                            str(tmp_path)], capture_output=True, text=True, cwd=ROOT, timeout=600)
   assert result.returncode == 1
   assert 'no complete poke dataset' in result.stderr
+  # A dataset of another version is named as such: this code does not read it.
+  old = tmp_path / 'data' / dataset.NAME / '1.3.0'
+  old.mkdir(parents=True)
+  (old / 'dataset_info.json').write_text('{}')
+  assert dataset.other_versions(tmp_path / 'data') == ['1.3.0']
+  reads = re.escape(str(dataset.PokeDataset.VERSION))
+  with pytest.raises(FileNotFoundError, match=rf'holds poke_dataset version 1\.3\.0, and this code '
+                     rf'reads {reads}: run generate again'):
+    dataset.stored_config(tmp_path / 'data')
 
 
 def test_shards_hold_the_pairs_in_the_order_they_are_made(tmp_path, monkeypatch):

@@ -442,11 +442,28 @@ def _disk_full(error: BaseException) -> bool:
   return False
 
 
+def other_versions(data_dir: str | pathlib.Path) -> list[str]:
+  """The versions of complete poke datasets in `data_dir` other than the one this code
+  writes and reads (`PokeDataset.VERSION`)."""
+  root = pathlib.Path(data_dir) / NAME
+  return sorted(d.name for d in root.glob('*.*.*')
+                if d.name != str(PokeDataset.VERSION) and (d / 'dataset_info.json').is_file())
+
+
+def missing_reason(data_dir: str | pathlib.Path) -> str:
+  """Why `data_dir` holds no dataset this code reads, in a few words."""
+  older = other_versions(data_dir)
+  if older:
+    return (f'{data_dir} holds poke_dataset version {", ".join(older)}, and this code reads '
+            f'{PokeDataset.VERSION}: run generate again')
+  return f'no complete poke dataset in {data_dir} (run generate first)'
+
+
 def stored_config(data_dir: str | pathlib.Path):
   """The config a complete dataset in `data_dir` was built with (as a ConfigDict)."""
   meta = pathlib.Path(data_dir) / NAME / str(PokeDataset.VERSION) / 'metadata.json'
   if not meta.is_file():
-    raise FileNotFoundError(f'no complete poke dataset in {data_dir} (run generate first)')
+    raise FileNotFoundError(missing_reason(data_dir))
   return ml_collections.ConfigDict(json.loads(json.loads(meta.read_text())['config']))
 
 

@@ -327,7 +327,7 @@ def ensure_dataset(config, workdir: pathlib.Path) -> pathlib.Path:
     data_dir = pathlib.Path(config.train.data_dir)
     missing = not dataset.is_complete(data_dir)
   if missing and jax.process_index() == 0:
-    print(f'no dataset in {data_dir}: generating it')
+    print(f'{dataset.missing_reason(data_dir)}: generating it')
     print(dataset.generate(config, data_dir))
   if jax.process_count() > 1:
     multihost_utils.sync_global_devices('dataset ready')
