@@ -455,15 +455,16 @@ def missing_reason(data_dir: str | pathlib.Path) -> str:
   older = other_versions(data_dir)
   if older:
     return (f'{data_dir} holds poke_dataset version {", ".join(older)}, and this code reads '
-            f'{PokeDataset.VERSION}: run generate again')
-  return f'no complete poke dataset in {data_dir} (run generate first)'
+            f'{PokeDataset.VERSION}')
+  return f'no complete poke dataset in {data_dir}'
 
 
 def stored_config(data_dir: str | pathlib.Path):
   """The config a complete dataset in `data_dir` was built with (as a ConfigDict)."""
   meta = pathlib.Path(data_dir) / NAME / str(PokeDataset.VERSION) / 'metadata.json'
   if not meta.is_file():
-    raise FileNotFoundError(missing_reason(data_dir))
+    advice = ': run generate again' if other_versions(data_dir) else ' (run generate first)'
+    raise FileNotFoundError(missing_reason(data_dir) + advice)
   return ml_collections.ConfigDict(json.loads(json.loads(meta.read_text())['config']))
 
 
