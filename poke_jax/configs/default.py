@@ -165,7 +165,8 @@ def train_config() -> ml_collections.ConfigDict:
       log_every=50,
       eval_every=500,
       eval_batch_size=64,
-      eval_batches=20,              # Per periodic evaluation (0: the whole split); the
+      eval_batches=20,              # Per periodic evaluation (0: the whole split), spread
+                                    # over the split (`trainer.validation_batches`); the
                                     # final evaluation always reads the whole split.
       checkpoint_every=500,
       keep_checkpoints=3,
