@@ -244,6 +244,13 @@ class _SplitStreams:
         self._waiting[name].append((key, ex))
       yield waiting.popleft()
 
+  def finish(self) -> None:
+    """Ends the stream once every shard is written: runs the simulation to its end (its
+    last statistics, its thread joined) and checks that no pair was left out."""
+    left = sum(len(w) for w in self._waiting.values()) + sum(1 for _ in self._stream)
+    if left:
+      raise RuntimeError(f'{left} simulated pairs fell in no shard')
+
 
 class PokeDataset(tfds.core.ShardBasedBuilder):
   """Random pokes: (image_before, image_after, poke) with labels and ground truth.
@@ -294,10 +301,14 @@ class PokeDataset(tfds.core.ShardBasedBuilder):
     del dl_manager
     per_episode = self._poke_config.data.pokes_per_episode
     splits = {name: ids for name, ids in episode_splits(self._poke_config).items() if len(ids)}
-    streams = _SplitStreams(self._simulate(splits))
+    self._streams = streams = _SplitStreams(self._simulate(splits))
     return {name: [functools.partial(streams.take, name, n)
                    for n in shard_sizes(self._poke_config, len(ids) * per_episode)]
             for name, ids in splits.items()}
+
+  def _download_and_prepare(self, dl_manager, download_config=None):
+    super()._download_and_prepare(dl_manager, download_config)
+    self._streams.finish()
 
   def _simulate(self, splits):
     """(split, key, example) of every split's examples, in a fixed order. The batches are
