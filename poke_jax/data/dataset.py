@@ -337,26 +337,23 @@ class PokeDataset(tfds.core.ShardBasedBuilder):
     episode_ids = np.sort(episode_ids)
     bar = tqdm.tqdm(total=len(episode_ids) * cfg.data.pokes_per_episode,
                     desc=f'simulating ({self._backend})', unit='pair')
-    batches = {}   # pool -> (batch size, the starts of its batches in its episode ids)
+    work = []   # (turn, pool, the batch's episode ids, the pool's batch size)
     for pool in range(pools):
       ids = episode_ids[episode_ids % pools == pool]
       if len(ids):
         size = math.ceil(len(ids) / math.ceil(len(ids) / cfg.data.batch_size))
-        batches[pool] = (ids, size, range(0, len(ids), size))
-    for turn in range(max((len(b[2]) for b in batches.values()), default=0)):
-      for pool, (ids, size, starts) in batches.items():
-        if turn >= len(starts):
-          continue
-        tic = time.perf_counter()
-        if pool not in self._collectors:
-          self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
-        batch = list(self._collectors[pool].episodes(ids[starts[turn]:starts[turn] + size],
-                                                     pad_to=size))
-        self.stats.simulate_s += time.perf_counter() - tic
-        for ex in batch:
-          self.stats.add(ex)
-        bar.update(len(batch))
-        yield batch
+        work += [(turn, pool, ids[start:start + size], size)
+                 for turn, start in enumerate(range(0, len(ids), size))]
+    for _, pool, ids, size in sorted(work, key=lambda w: w[:2]):
+      tic = time.perf_counter()
+      if pool not in self._collectors:
+        self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
+      batch = list(self._collectors[pool].episodes(ids, pad_to=size))
+      self.stats.simulate_s += time.perf_counter() - tic
+      for ex in batch:
+        self.stats.add(ex)
+      bar.update(len(batch))
+      yield batch
     self.stats.diverged = sum(c.diverged for c in self._collectors.values())
     bar.close()
 
@@ -461,21 +458,21 @@ def other_versions(data_dir: str | pathlib.Path) -> list[str]:
                 if d.name != str(PokeDataset.VERSION) and (d / 'dataset_info.json').is_file())
 
 
-def missing_reason(data_dir: str | pathlib.Path) -> str:
-  """Why `data_dir` holds no dataset this code reads, in a few words."""
+def missing_reason(data_dir: str | pathlib.Path, advice: bool = False) -> str:
+  """Why `data_dir` holds no dataset this code reads, in a few words (with `advice`,
+  what to run)."""
   older = other_versions(data_dir)
   if older:
     return (f'{data_dir} holds poke_dataset version {", ".join(older)}, and this code reads '
-            f'{PokeDataset.VERSION}')
-  return f'no complete poke dataset in {data_dir}'
+            f'{PokeDataset.VERSION}' + (': run generate again' if advice else ''))
+  return f'no complete poke dataset in {data_dir}' + (' (run generate first)' if advice else '')
 
 
 def stored_config(data_dir: str | pathlib.Path):
   """The config a complete dataset in `data_dir` was built with (as a ConfigDict)."""
   meta = pathlib.Path(data_dir) / NAME / str(PokeDataset.VERSION) / 'metadata.json'
   if not meta.is_file():
-    advice = ': run generate again' if other_versions(data_dir) else ' (run generate first)'
-    raise FileNotFoundError(missing_reason(data_dir) + advice)
+    raise FileNotFoundError(missing_reason(data_dir, advice=True))
   return ml_collections.ConfigDict(json.loads(json.loads(meta.read_text())['config']))
 
 

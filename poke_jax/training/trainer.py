@@ -292,7 +292,7 @@ def validation_batches(size: int, batch_size: int, max_batches: int = 0) -> list
   n = full if max_batches <= 0 else min(max_batches, full)
   if n == full:
     return [range(i * batch_size, (i + 1) * batch_size) for i in range(n)]
-  starts = np.linspace(0, size - batch_size, n).round().astype(int) if n > 1 else [0]
+  starts = np.linspace(0, size - batch_size, n).round().astype(int)
   return [range(int(s), int(s) + batch_size) for s in starts]
 
 
