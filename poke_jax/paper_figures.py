@@ -85,8 +85,9 @@ def columns(by_planner: dict, metric: str, seeds: Sequence[int], planners: Seque
 
 
 def claims(suite: str, cols: dict) -> list[dict]:
-  """The paper's claims (and the project's: forward search against greedy, and on
-  `single` a poke against none) that `cols` can test."""
+  """The paper's claims (and the project's: forward search against greedy, and on the
+  pose suites a poke against none and the joint model against the inverse one) that
+  `cols` can test."""
   out = []
   def add(text, better, worse, kind):
     if better in cols and worse in cols:
@@ -99,6 +100,8 @@ def claims(suite: str, cols: dict) -> list[dict]:
     for model in studies.MODELS:
       add(f'the {model} model\'s poke ends nearer the goal\'s heading than no poke',
           f'greedy {model}', NO_POKE, 'lower')
+    add('the joint model turns objects more accurately than the inverse model (the paper '
+        'shows both, and states no order)', 'greedy joint', 'greedy inverse', 'lower')
   elif suite == 'far':
     add('the joint model ends closer than the inverse model (paper: yes)',
         'greedy joint', 'greedy inverse', 'lower')

@@ -99,7 +99,8 @@ def test_paper_figures_compare_seeds_of_both_models_with_blob_on_the_same_tasks(
 
 def test_single_poke_figure_stands_the_start_beside_the_planners():
   """Figure 5a's columns hold the start's pose error as `NO_POKE`, and its claims ask of
-  each model whether its poke ends nearer the goal's heading than none."""
+  each model whether its poke ends nearer the goal's heading than none, and whether the
+  joint model turns objects more accurately than the inverse one."""
   def result(pose, start):
     return dict(episodes=dict(pose_error_deg=pose, initial_pose_error_deg=start,
                               relative_location_error=[0.5, 0.5, 0.5]))
@@ -112,8 +113,9 @@ def test_single_poke_figure_stands_the_start_beside_the_planners():
   np.testing.assert_array_equal(cols[paper_figures.NO_POKE], [start])
   found = {c['worse']: c for c in paper_figures.claims('single', cols)
            if c['better'] == 'greedy joint'}
-  assert set(found) == {'blob', paper_figures.NO_POKE}
+  assert set(found) == {'blob', paper_figures.NO_POKE, 'greedy inverse'}
   assert found[paper_figures.NO_POKE]['difference'] == pytest.approx(10.0)
+  assert found['greedy inverse']['difference'] == pytest.approx(0.0)
   assert paper_figures.NO_POKE not in paper_figures.columns(
       by_planner, 'relative_location_error', (0, 1), ('greedy',), ('blob',))
 
