@@ -1,5 +1,6 @@
 """Model options and augmentation: the symmetries' geometry and labels, keypoints, local heads."""
 
+import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -203,6 +204,34 @@ def test_slices_pool_matches_reduce_window():
   grads = [jax.grad(lambda x: jnp.sum(poke_model.max_pool(x, impl) * w))(x)
            for impl in ('window', 'slices')]
   np.testing.assert_allclose(grads[0], grads[1], rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize('kernel,stride,size', [(11, 4, (35, 38)), (5, 2, (16, 17))])
+def test_space_to_depth_conv1_is_the_strided_convolution(kernel, stride, size):
+  """`SpaceToDepthConv` has nn.Conv's parameters, initialized alike, and computes its
+  VALID strided convolution, values and gradients, on image sizes that do and do not fill
+  the last block (AlexNet's 11/4 and the default model's 5/2); `model.conv1` names one of
+  the two."""
+  x = jax.random.normal(jax.random.key(0), (2, *size, 3))
+  direct = nn.Conv(8, (kernel, kernel), (stride, stride), padding='VALID')
+  blocks = poke_model.SpaceToDepthConv(8, kernel, stride)
+  params = direct.init(jax.random.key(1), x)
+  same = blocks.init(jax.random.key(1), x)
+  jax.tree_util.tree_map(np.testing.assert_array_equal, params, same)
+  params = jax.tree_util.tree_map(   # A bias that is not zero.
+      lambda p: p + jax.random.normal(jax.random.key(2), p.shape), params)
+  a, b = direct.apply(params, x), blocks.apply(params, x)
+  assert a.shape == (2, (size[0] - kernel) // stride + 1, (size[1] - kernel) // stride + 1, 8)
+  np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-5)
+  w = jax.random.normal(jax.random.key(3), a.shape)
+  grads = [jax.grad(lambda p, x: jnp.sum(m.apply(p, x) * w), argnums=(0, 1))(params, x)
+           for m in (direct, blocks)]
+  jax.tree_util.tree_map(lambda u, v: np.testing.assert_allclose(u, v, rtol=1e-4, atol=1e-4),
+                         *grads)
+  config = default.get_config('tiny')
+  config.model.conv1 = 'blocks'
+  with pytest.raises(ValueError, match="model.conv1='blocks'"):
+    poke_model.check_config(config)
 
 
 def test_forward_loss_is_the_l1_distance_over_features():

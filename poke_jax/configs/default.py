@@ -137,6 +137,10 @@ def model_config() -> ml_collections.ConfigDict:
       dropout=0.0,                  # On the inverse model's hidden units, in training.
       dtype='float32',              # Compute dtype (parameters stay float32).
       pool='slices',                # Max-pooling as strided slices or 'window' (models.max_pool).
+      # conv1 as one strided convolution ('direct') or as a stride-1 convolution over
+      # the image's stride x stride blocks ('space_to_depth'): the same function and
+      # parameters (models.poke_model.SpaceToDepthConv).
+      conv1='direct',
   ))
 
 

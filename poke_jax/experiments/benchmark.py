@@ -219,9 +219,12 @@ def benchmark_train(config, repeats: int, peak_tflops: float) -> dict[str, float
   batch = jax.device_put(batch, NamedSharding(mesh, P('data')))
   state = jax.device_put(trainer.create_train_state(config, jax.random.PRNGKey(0)),
                          NamedSharding(mesh, P()))
-  step_fn = functools.partial(trainer.train_step, config)
   step = trainer.parallel_train_step(config, mesh)
-  flops = matmul_flops(step_fn, state, batch)
+  # FLOPs of the model's own products: `model.conv1=space_to_depth` multiplies its kernel's
+  # zero padding as well, which is counted as the direct convolution's.
+  direct = config.copy_and_resolve_references()
+  direct.model.conv1 = 'direct'
+  flops = matmul_flops(functools.partial(trainer.train_step, direct), state, batch)
   (state, _), t_compile = _timed(step, state, batch)
   steps = max(5, 20 * repeats)
   start = time.perf_counter()
@@ -255,7 +258,8 @@ def main(argv):
   config = FLAGS.config
   if FLAGS.only == 'train':
     print(f'train benchmark: variant={config.variant} batch={config.train.batch_size} '
-          f'image={config.render.height}x{config.render.width} dtype={config.model.dtype}')
+          f'image={config.render.height}x{config.render.width} dtype={config.model.dtype} '
+          f'conv1={config.model.get("conv1", "direct")}')
     results = benchmark_train(config, FLAGS.repeats, FLAGS.peak_tflops)
   elif FLAGS.only == 'eval':
     print(f'eval benchmark: variant={config.variant} batch={FLAGS.batch} '

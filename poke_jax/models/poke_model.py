@@ -44,6 +44,44 @@ def scaled_pixels(images: jax.Array, dtype) -> jax.Array:
   return images.astype(dtype) / 255.0 - 0.5
 
 
+class SpaceToDepthConv(nn.Module):
+  """A VALID k x k convolution of stride s computed as a ceil(k/s) x ceil(k/s)
+  convolution of stride 1 over the image's s x s blocks of pixels, each block's pixels
+  stacked as channels (s^2 C of them; the kernel zero-padded to a multiple of s).
+
+  The same function and the same parameters as `nn.Conv(features, (k, k), (s, s),
+  'VALID')` (`kernel` [k, k, C, F], `bias` [F], the same initializers), so checkpoints
+  serve either. A first convolution of 3 channels and a large stride keeps few input
+  channels per multiply; as blocks it has s^2 times more (AlexNet's conv1: 48 against 3).
+  """
+  features: int
+  kernel_size: int
+  stride: int
+  dtype: jnp.dtype = jnp.float32
+
+  @nn.compact
+  def __call__(self, x: jax.Array) -> jax.Array:
+    k, s, f = self.kernel_size, self.stride, self.features
+    b, h, w, c = x.shape
+    kernel = self.param('kernel', nn.initializers.lecun_normal(), (k, k, c, f), jnp.float32)
+    bias = self.param('bias', nn.initializers.zeros_init(), (f,), jnp.float32)
+    x, kernel, bias = nn.dtypes.promote_dtype(x, kernel, bias, dtype=self.dtype)
+    m = -(-k // s)                                   # Blocks one kernel spans.
+    rows, cols = (h - k) // s + m, (w - k) // s + m  # Blocks the outputs read.
+    # Pixels past the image only meet the kernel's zero padding; pixels past the last
+    # block are read by no output.
+    x = jnp.pad(x, ((0, 0), (0, max(rows * s - h, 0)), (0, max(cols * s - w, 0)), (0, 0)))
+    x = x[:, :rows * s, :cols * s]
+    x = x.reshape(b, rows, s, cols, s, c).transpose(0, 1, 3, 2, 4, 5)
+    x = x.reshape(b, rows, cols, s * s * c)
+    kernel = jnp.pad(kernel, ((0, m * s - k), (0, m * s - k), (0, 0), (0, 0)))
+    kernel = kernel.reshape(m, s, m, s, c, f).transpose(0, 2, 1, 3, 4, 5)
+    kernel = kernel.reshape(m, m, s * s * c, f)
+    y = jax.lax.conv_general_dilated(x, kernel, (1, 1), 'VALID',
+                                     dimension_numbers=('NHWC', 'HWIO', 'NHWC'))
+    return y + bias
+
+
 class Encoder(nn.Module):
   """AlexNet's five convolutions (scaled by the config) and an optional projection."""
   features: Sequence[int] = (96, 256, 384, 384, 256)
@@ -55,6 +93,7 @@ class Encoder(nn.Module):
   keypoints: int = 0            # k > 0: append conv k's spatial soft-argmax (`keypoints`).
   dtype: jnp.dtype = jnp.float32
   pool: str = 'slices'          # `max_pool`'s implementation.
+  conv1: str = 'direct'         # conv1 as one strided convolution or `SpaceToDepthConv`.
 
   @nn.compact
   def __call__(self, images: jax.Array) -> jax.Array:
@@ -63,9 +102,12 @@ class Encoder(nn.Module):
     kernels = (self.conv1_kernel, self.conv2_kernel, 3, 3, 3)
     strides = (self.conv1_stride, 1, 1, 1, 1)
     for i, (f, k, s) in enumerate(zip(self.features, kernels, strides)):
-      padding = 'VALID' if i == 0 else 'SAME'
-      x = nn.relu(nn.Conv(f, (k, k), (s, s), padding=padding, dtype=self.dtype,
-                          name=f'conv{i + 1}')(x))
+      if i == 0 and self.conv1 == 'space_to_depth':
+        conv = SpaceToDepthConv(f, k, s, dtype=self.dtype, name='conv1')
+      else:
+        conv = nn.Conv(f, (k, k), (s, s), padding='VALID' if i == 0 else 'SAME',
+                       dtype=self.dtype, name=f'conv{i + 1}')
+      x = nn.relu(conv(x))
       if i + 1 == self.keypoints:
         scale = self.param('keypoint_scale', nn.initializers.ones, (f,))
         points = keypoints(x, scale).astype(self.dtype)
@@ -80,6 +122,7 @@ class Encoder(nn.Module):
 
 
 POOLS = ('slices', 'window')   # `max_pool`'s implementations (model.pool).
+CONV1 = ('direct', 'space_to_depth')   # conv1's implementations (model.conv1).
 
 
 def max_pool(x: jax.Array, impl: str = 'slices', window: int = 3, stride: int = 2):
@@ -402,6 +445,7 @@ class ModelSpec:
   goal_offset: bool = False             # Angle and length heads read the offset to a goal map.
   glimpse: int = 0                      # Angle and length heads read g x g pixels around p.
   forward_residual: bool = False        # The forward model predicts x_t+1 - x_t.
+  conv1: str = 'direct'                 # conv1's implementation (`CONV1`).
 
   def __post_init__(self):
     if self.local_heads and self.feature_dim:
@@ -413,6 +457,8 @@ class ModelSpec:
       raise ValueError('model.goal_offset needs model.local_heads (it reads the same maps)')
     if self.pool not in POOLS:
       raise ValueError(f'model.pool={self.pool!r}: choose one of {POOLS}')
+    if self.conv1 not in CONV1:
+      raise ValueError(f'model.conv1={self.conv1!r}: choose one of {CONV1}')
     if not 0 <= self.glimpse <= min(self.image_size):
       raise ValueError(f'model.glimpse={self.glimpse}: a window of 0 (off) to '
                        f'{min(self.image_size)} pixels (the image size)')
@@ -423,7 +469,8 @@ class ModelSpec:
     ranges); the optional fields keep their defaults where a run's config lacks them."""
     m, e = config.model, config.model.encoder
     optional = {k: m[k] for k in ('keypoints', 'local_heads', 'dropout', 'pool', 'split_trunk',
-                                  'location_map', 'goal_offset', 'glimpse', 'forward_residual')
+                                  'location_map', 'goal_offset', 'glimpse', 'forward_residual',
+                                  'conv1')
                 if k in m}
     return cls(image_size=(int(config.render.height), int(config.render.width)),
                location_grid=int(config.data.location_grid),
@@ -469,7 +516,7 @@ class PokeModel(nn.Module):
     c = self.spec
     dtype = jnp.dtype(c.dtype)
     self.encoder = Encoder(c.features, c.conv1_kernel, c.conv1_stride, c.conv2_kernel,
-                           c.pools, c.feature_dim, c.keypoints, dtype, c.pool)
+                           c.pools, c.feature_dim, c.keypoints, dtype, c.pool, c.conv1)
     self.inverse = InverseModel(c.location_grid ** 2, c.angle_bins, c.length_bins + 1,
                                 c.inverse_hidden, dtype, c.dropout,
                                 c.feature_map_shape if c.local_heads else (), c.location_grid,
