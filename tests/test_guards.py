@@ -191,6 +191,23 @@ def test_resuming_with_another_config_is_refused_unless_asked(tiny_dataset, tmp_
   assert json.loads((tmp_path / 'config.json').read_text())['train']['num_steps'] == 6
 
 
+def test_a_run_older_than_a_config_field_resumes_as_it_was_trained(tmp_path):
+  """A config.json written before the fields of `trainer.ADDED_FIELDS` existed reads as
+  their values then: a config at those values is no change, another value of one is."""
+  config = default.get_config('tiny')
+  stored = json.loads(config.to_json_best_effort())
+  del stored['model']['conv1']   # The newest of them, by name: it must be listed.
+  for field, value in trainer.ADDED_FIELDS.items():
+    section, name = field.split('.')
+    stored[section].pop(name, None)
+    config[section][name] = value
+  (tmp_path / 'config.json').write_text(json.dumps(stored))
+  assert trainer._config_changes(config, tmp_path) == {}   # pylint: disable=protected-access
+  config.model.conv1 = 'space_to_depth'
+  with pytest.raises(ValueError, match=r"model.conv1 'direct' -> 'space_to_depth'"):
+    trainer._config_changes(config, tmp_path)   # pylint: disable=protected-access
+
+
 def test_train_entry_point_resume_that_does_not_fit_is_one_line(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
   trainer.train_and_evaluate(tiny_train_config(data_dir), tmp_path)

@@ -571,7 +571,7 @@ def _flatten(tree: dict, prefix: str = '') -> dict:
 # with: a config.json without them reads as these.
 ADDED_FIELDS = {'sim.world': 'arena', 'sim.poke_reach': 0.0, 'train.num_examples': 0,
                 'model.split_trunk': False, 'train.goal_pokes': 1, 'train.goal_fraction': 0.5,
-                'train.patience': 0}
+                'train.patience': 0, 'model.conv1': 'direct'}
 
 
 def _config_changes(config, workdir: pathlib.Path) -> dict:
