@@ -259,7 +259,7 @@ def main(argv):
   if FLAGS.only == 'train':
     print(f'train benchmark: variant={config.variant} batch={config.train.batch_size} '
           f'image={config.render.height}x{config.render.width} dtype={config.model.dtype} '
-          f'conv1={config.model.get("conv1", "direct")}')
+          f'conv1={config.model.conv1}')
     results = benchmark_train(config, FLAGS.repeats, FLAGS.peak_tflops)
   elif FLAGS.only == 'eval':
     print(f'eval benchmark: variant={config.variant} batch={FLAGS.batch} '
