@@ -11,6 +11,8 @@ import numpy as np
 from poke_jax import studies
 
 suite = json.load(gzip.open(sys.argv[1]))['far']
+# The seeds of the study: those of its joint runs at the first size.
+seeds = sorted(int(l.rpartition('_s')[2]) for l in suite if l.startswith('greedy@joint_10000_s'))
 
 
 def final_cm(label):
@@ -29,7 +31,7 @@ print('| --- | ---: | ---: | ---: | ---: | ---: | ---: |')
 failures = {}
 for model in ('joint', 'inverse'):
   for size in (10000, 20000, 100000):
-    d, s, n = rows([f'greedy@{model}_{size}_s{seed}' for seed in range(3)])
+    d, s, n = rows([f'greedy@{model}_{size}_s{seed}' for seed in seeds])
     failures[model, size] = (d >= 3).astype(float)
     print(f'| greedy, {model} | {size:,} | {np.mean(d < 3):.0%} | {np.mean(d > 10):.0%} | '
           f'{n.mean():.1f} | {s.mean():.0%} | {s[d < 3].mean():.0%} |')
