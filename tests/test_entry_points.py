@@ -1,5 +1,6 @@
 """The main job and the evaluation entry point, as users run them (tiny config)."""
 
+import gzip
 import json
 import shutil
 import subprocess
@@ -49,6 +50,10 @@ def test_pipeline_generates_trains_evaluates_then_evaluate_loads_it(tmp_path):
   assert out.returncode == 0, out.stderr[-3000:]
   lines = out.stdout.splitlines()
   assert len(lines) == 4 and all('this / other = 1.000' in l for l in lines)
+  # A results folder's gzipped copy reads as the file itself.
+  packed = tmp_path / 'metrics.json.gz'
+  packed.write_bytes(gzip.compress(metrics_json.read_bytes()))
+  assert compare(packed, '--against', metrics_json).stdout == out.stdout
   moved = json.loads(metrics_json.read_text())
   moved['far']['greedy']['episodes']['distance_curve'][0][0] += 1e-6   # float32's last digits
   (tmp_path / 'moved.json').write_text(json.dumps(moved))
