@@ -77,33 +77,39 @@ def runs(sizes: Sequence[int], seeds: Sequence[int]) -> dict:
 def summarize(results: dict, suite: str, sizes: Sequence[int], seeds: Sequence[int],
               baselines: Sequence[str], small_sizes: Sequence[int]) -> dict:
   """Per (model, size): final distance (cm) and relative location error over seeds and
-  tasks, the mean distance curve; per size: inverse minus joint and the verdict; the
+  tasks, the share of episodes ending within `eval.success_distance` (success), the mean
+  distance curve; per size: inverse minus joint and the verdict, on the final distance
+  and on the failure rate (the heavy tail of the distances is their failures); the
   baselines' figures."""
   by = results[suite]
   episodes = lambda label: by[label]['episodes']
   table, curves, comparisons = [], {}, []
   for size in sizes:
-    finals = {}
+    finals, failures = {}, {}
     for model in MODELS:
       labels = [runner.label('greedy', run_name(model, size, s)) for s in seeds]
       final = np.array([[c[-1] for c in episodes(l)['distance_curve']] for l in labels]) * 100
       rel = np.array([episodes(l)['relative_location_error'] for l in labels])
       curve = np.array([episodes(l)['distance_curve'] for l in labels]) * 100  # [S, T, K+1]
       stopped = np.array([episodes(l)['stopped'] for l in labels])
-      finals[model] = final
+      success = np.array([episodes(l)['success_rate'] for l in labels])
+      finals[model], failures[model] = final, 1 - success
       curves[f'{model} {size}'] = curve.mean(axis=(0, 1)).tolist()
       table.append(dict(model=model, size=size, final_distance_cm=studies.describe(final),
                         relative_location_error=studies.describe(rel),
                         per_seed_final_cm=final.mean(1).tolist(),
-                        stopped=float(stopped.mean())))
+                        stopped=float(stopped.mean()), success=float(success.mean())))
     c = verdict(finals['joint'], finals['inverse'], size, small_sizes)
+    f = verdict(failures['joint'], failures['inverse'], size, small_sizes)
     comparisons.append(dict(size=size, inverse_minus_joint_cm=c['difference'], ci=c['ci'],
-                            verdict=c['verdict']))
+                            verdict=c['verdict'], inverse_minus_joint_failures=f['difference'],
+                            failures_ci=f['ci'], failures_verdict=f['verdict']))
   base = {}
   for name in baselines:
     e = episodes(name)
     final = np.array([[c[-1] for c in e['distance_curve']]]) * 100
     base[name] = dict(final_distance_cm=studies.describe(final),
+                      success=float(np.mean(e['success_rate'])),
                       relative_location_error=studies.describe(e['relative_location_error']),
                       curve=(np.array(e['distance_curve']) * 100).mean(0).tolist())
   return dict(table=table, comparisons=comparisons, curves=curves, baselines=base)
@@ -133,21 +139,27 @@ def markdown(report: dict) -> str:
            f'`{report["suite"]}` ({report["num_episodes"]} tasks, the same for every run), '
            f'seeds {report["seeds"]}; wall {report["total_s"]:.0f} s.', '',
            'Final distance to the goal (cm) and relative location error of greedy planning: '
-           'mean [95% interval over seeds and tasks], median.', '',
+           'mean [95% interval over seeds and tasks], median; success: the share of '
+           'episodes ending within `eval.success_distance`.', '',
            '| model | training pairs | final distance (cm) | relative location error | '
-           'stopped | per-seed mean (cm) |', '| --- | ---: | ---: | ---: | ---: | --- |']
+           'success | stopped | per-seed mean (cm) |',
+           '| --- | ---: | ---: | ---: | ---: | ---: | --- |']
   for row in s['table']:
     lines.append(f'| {row["model"]} | {row["size"]} | {fmt(row["final_distance_cm"])} | '
-                 f'{fmt(row["relative_location_error"])} | {row["stopped"]:.2f} | '
+                 f'{fmt(row["relative_location_error"])} | {row["success"]:.2f} | '
+                 f'{row["stopped"]:.2f} | '
                  + ', '.join(f'{v:.2f}' for v in row['per_seed_final_cm']) + ' |')
   for name, b in s['baselines'].items():
     lines.append(f'| {name} | | {fmt(b["final_distance_cm"])} | '
-                 f'{fmt(b["relative_location_error"])} | | |')
-  lines += ['', '| training pairs | inverse minus joint (cm) | 95% interval | the claim |',
-            '| ---: | ---: | --- | --- |']
+                 f'{fmt(b["relative_location_error"])} | {b["success"]:.2f} | | |')
+  lines += ['', '| training pairs | inverse minus joint (cm) | 95% interval | the claim | '
+            'inverse minus joint, failure rate | 95% interval | the claim on failures |',
+            '| ---: | ---: | --- | --- | ---: | --- | --- |']
   for c in s['comparisons']:
     lines.append(f'| {c["size"]} | {c["inverse_minus_joint_cm"]:.2f} | '
-                 f'[{c["ci"][0]:.2f}, {c["ci"][1]:.2f}] | {c["verdict"]} |')
+                 f'[{c["ci"][0]:.2f}, {c["ci"][1]:.2f}] | {c["verdict"]} | '
+                 f'{c["inverse_minus_joint_failures"]:+.3f} | [{c["failures_ci"][0]:+.3f}, '
+                 f'{c["failures_ci"][1]:+.3f}] | {c["failures_verdict"]} |')
   lines += ['', '| run | location top-1 | angle top-1 | length top-1 | validation loss |',
             '| --- | ---: | ---: | ---: | ---: |']
   for name, v in report['validation'].items():

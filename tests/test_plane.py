@@ -148,6 +148,29 @@ def test_two_level_intervals_cover_seeds_and_tasks_and_state_the_claim():
   assert sim_study.verdict(low, high, 100_000, (10_000,))['verdict'].startswith('did not')
 
 
+def test_the_study_summary_counts_successes_and_compares_failure_rates():
+  # Two seeds x 8 tasks a model, one size: the joint model succeeds everywhere, the
+  # inverse-only model on half the tasks; the distances (cm) end at 1 and at 1 or 20.
+  ok, half = [0.5, 0.01], [0.5, 0.2]
+  def episodes(curves):
+    final = np.array([c[-1] for c in curves])
+    return dict(episodes=dict(distance_curve=curves, relative_location_error=final / 0.5,
+                              stopped=[1.0] * len(curves),
+                              success_rate=(final < 0.03).astype(float).tolist()))
+  results = {'far': {f'greedy@{sim_study.run_name(m, 100, s)}': episodes(c)
+                     for s in (0, 1) for m, c in (('joint', [ok] * 8),
+                                                  ('inverse', [ok, half] * 4))}}
+  results['far']['blob'] = episodes([half] * 8)
+  summary = sim_study.summarize(results, 'far', (100,), (0, 1), ('blob',), (100,))
+  assert [(r['model'], r['success']) for r in summary['table']] == [
+      ('joint', 1.0), ('inverse', 0.5)]
+  assert summary['baselines']['blob']['success'] == 0.0
+  c = summary['comparisons'][0]
+  assert c['inverse_minus_joint_cm'] == pytest.approx(9.5)
+  assert c['inverse_minus_joint_failures'] == pytest.approx(0.5)
+  assert c['failures_verdict'] == 'held'
+
+
 def test_the_study_refuses_the_arena_and_bad_sizes(tmp_path):
   result = run_entry_point('sim_study', f'--workdir={tmp_path}',
                            '--config=poke_jax/configs/default.py:default', '--sizes=10,20')
