@@ -15,7 +15,8 @@ claim in the plane world (`sim.world='plane'`, the `sim2d` and `sim2d_cpu` varia
    (`eval.seed`, `num_episodes` of them), in one `runner.evaluate_models` call;
 4. WORKDIR/study.json (every run's validation figures, every episode's distance to the
    goal before each poke and at the end), WORKDIR/study.md (the tables and the verdict on
-   the claim, on the final distance and on the failure rate) and WORKDIR/distance_to_goal.png (the figure: mean distance against pokes).
+   the claim, on the final distance and on the failure rate) and
+   WORKDIR/distance_to_goal.png (the figure: mean distance against pokes).
 
 Intervals are percentile bootstrap 95% intervals over seeds and tasks
 (`studies.two_level_ci`: seeds resampled, then tasks, both with replacement), so that they
