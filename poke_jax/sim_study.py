@@ -89,9 +89,9 @@ def summarize(results: dict, suite: str, sizes: Sequence[int], seeds: Sequence[i
     finals, failures = {}, {}
     for model in MODELS:
       labels = [runner.label('greedy', run_name(model, size, s)) for s in seeds]
-      final = np.array([[c[-1] for c in episodes(l)['distance_curve']] for l in labels]) * 100
-      rel = np.array([episodes(l)['relative_location_error'] for l in labels])
       curve = np.array([episodes(l)['distance_curve'] for l in labels]) * 100  # [S, T, K+1]
+      final = curve[..., -1]
+      rel = np.array([episodes(l)['relative_location_error'] for l in labels])
       stopped = np.array([episodes(l)['stopped'] for l in labels])
       success = np.array([episodes(l)['success_rate'] for l in labels])
       finals[model], failures[model] = final, 1 - success
@@ -108,11 +108,11 @@ def summarize(results: dict, suite: str, sizes: Sequence[int], seeds: Sequence[i
   base = {}
   for name in baselines:
     e = episodes(name)
-    final = np.array([[c[-1] for c in e['distance_curve']]]) * 100
-    base[name] = dict(final_distance_cm=studies.describe(final),
+    curve = np.array(e['distance_curve']) * 100                            # [T, K+1]
+    base[name] = dict(final_distance_cm=studies.describe(curve[None, :, -1]),
                       success=float(np.mean(e['success_rate'])),
                       relative_location_error=studies.describe(e['relative_location_error']),
-                      curve=(np.array(e['distance_curve']) * 100).mean(0).tolist())
+                      curve=curve.mean(0).tolist())
   return dict(table=table, comparisons=comparisons, curves=curves, baselines=base)
 
 
