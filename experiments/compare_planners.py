@@ -15,22 +15,16 @@ compared with the other's (greedy of a new model against blob, evaluated once).
 """
 
 import argparse
-import gzip
-import json
-import pathlib
 
 from poke_jax.evaluation import metrics
 
 
 def load(path: str) -> dict:
   """An evaluation's metrics.json, or the gzipped copy a results folder keeps (.gz)."""
-  path = pathlib.Path(path)
-  if not path.is_file():
-    raise SystemExit(f'{path}: no such file')
-  if path.suffix == '.gz':
-    with gzip.open(path, 'rt') as f:
-      return json.load(f)
-  return json.loads(path.read_text())
+  try:
+    return metrics.read_results(path)
+  except FileNotFoundError:
+    raise SystemExit(f'{path}: no such file') from None
 
 
 def print_ratio(suite: str, metric: str, label: str, values, reference) -> None:

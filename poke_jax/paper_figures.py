@@ -167,13 +167,11 @@ def write(out_dir: pathlib.Path, rep: dict, header: Sequence[str] = (), **extra)
 
 
 def load_results(paths: Sequence[str | pathlib.Path]) -> dict:
-  """Evaluation results merged from metrics.json files ({suite: {label: summary}})."""
+  """Evaluation results merged from metrics.json files, gzipped or not
+  ({suite: {label: summary}})."""
   merged: dict = {}
   for path in paths:
-    path = pathlib.Path(path)
-    if not path.is_file():
-      raise FileNotFoundError(f'no evaluation results at {path}')
-    for suite, by_planner in json.loads(path.read_text()).items():
+    for suite, by_planner in metrics.read_results(path).items():
       merged.setdefault(suite, {}).update(by_planner)
   return merged
 

@@ -1,5 +1,6 @@
 """Closed-loop evaluation: tasks, planners in vmapped episodes, metrics and outputs."""
 
+import gzip
 import json
 import pathlib
 
@@ -87,6 +88,15 @@ def test_paper_figures_compare_seeds_of_both_models_with_blob_on_the_same_tasks(
   assert 'test header' in text and '| greedy joint | 2 x 2 |' in text
   assert (tmp_path / 'fig5b.png').stat().st_size > 0
   assert json.loads((tmp_path / 'paper_figures.json').read_text())['report']['far']
+  # The report from stored results, plain or the gzipped copy a results folder keeps.
+  (tmp_path / 'metrics.json').write_text(json.dumps(results))
+  (tmp_path / 'metrics.json.gz').write_bytes(gzip.compress(json.dumps(results).encode()))
+  stored = paper_figures.load_results([tmp_path / 'metrics.json.gz'])
+  assert stored == metrics.read_results(tmp_path / 'metrics.json') == json.loads(json.dumps(results))
+  assert paper_figures.report(stored, seeds=(0, 1)) == paper_figures.report(
+      paper_figures.load_results([tmp_path / 'metrics.json']), seeds=(0, 1))
+  with pytest.raises(FileNotFoundError, match='no evaluation results at'):
+    metrics.read_results(tmp_path / 'none.json.gz')
   assert paper_figures.report({'near': results['far']}, seeds=(0, 1)) == {}
   assert rep['far']['diverged'] == {} and 'diverged' not in text
   # A run whose physics diverged on an episode is named under its table.

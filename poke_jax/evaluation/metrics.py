@@ -24,6 +24,9 @@ same episodes give the same interval).
 
 from __future__ import annotations
 
+import gzip
+import json
+import pathlib
 from typing import Sequence
 
 import numpy as np
@@ -139,3 +142,15 @@ def paired_ratio(values: np.ndarray, reference: np.ndarray, samples: int = BOOTS
   lo, hi = np.percentile(ratios, [2.5, 97.5])
   return dict(ratio=ratio, ratio_ci=(float(lo), float(hi)),
               lower=int((values < reference).sum()), tasks=len(values))
+
+
+def read_results(path: str | pathlib.Path) -> dict:
+  """An evaluation's metrics.json ({suite: {planner: summary}}, `runner.write_outputs`),
+  or the gzipped copy (metrics.json.gz) that a results folder keeps."""
+  path = pathlib.Path(path)
+  if not path.is_file():
+    raise FileNotFoundError(f'no evaluation results at {path}')
+  if path.suffix == '.gz':
+    with gzip.open(path, 'rt') as f:
+      return json.load(f)
+  return json.loads(path.read_text())
