@@ -15,8 +15,9 @@
 # pipeline command on $PIPELINE_VARIANT, else $VARIANT, else paper: generate, train, evaluate,
 # timed), seeds (more seeds of the joint and inverse-only models on the pipeline's
 # dataset, generated first where the pipeline part has not run, evaluated together with
-# the pipeline's run where it has). experiments/device_together.sh runs poker and
-# pipeline at once.
+# the pipeline's run where it has), sim2d (the 2-D study at its GPU size, `sim_study` with
+# the sim2d variant, in /tmp/sim2d: a later call on the same machine resumes its runs).
+# experiments/device_together.sh runs poker and pipeline at once.
 # MJX's Warp kernels (data.mjx_impl=auto picks them on a GPU) need warp-lang, which travels
 # in two parts over two calls to one warm machine (experiments/pack_warp.sh; carry
 # [".whl", ".wparts/0"] first, then [".wparts/1"]): the parts gather in /tmp/wparts and
@@ -37,7 +38,7 @@ fi
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader
 python3 -c "import jax, flax, mujoco; print('jax', jax.__version__, 'flax', flax.__version__, 'mujoco', mujoco.__version__, jax.devices())"
 python3 -c "import warp; print('warp', warp.__version__)" 2>/dev/null | tail -1 || echo 'no warp-lang: MJX runs its JAX kernels'
-filter() { grep -v -E '^Module |^I[0-9]{4}|it/s\]|pair/s\]|examples/s\]|step/s\]'; }
+filter() { grep -v -E '^Module |^I[0-9]{4}|it/s\]|pair/s\]|examples/s\]|step/s\]|s/(it|step)\]'; }
 # One line of a part's monitor file: the time, the host's load, the GPU's use and memory,
 # and the megabytes in the dataset folder $1.
 monitor_line() {
@@ -351,6 +352,31 @@ for part in "$@"; do
         cp /tmp/seeds/eval_extra$i/metrics.json "$out/seeds_eval_extra$i.json"
         echo "evaluate $trained with $flagset: $((SECONDS - start)) s" | tee -a "$out/seeds_times.txt"
       done < <(echo "${SEED_EXTRA:-}" | sed 's| / |\n|g');;
+    sim2d) # `python -m poke_jax.experiments.sim_study` on $SIM2D_VARIANT (default sim2d, the
+      # GPU-sized study: 64 x 64, 3,000 steps of 256 a run) with the seeds $SEEDS (default
+      # 0,1,2), $EPISODES tasks (default the variant's) and the flags of $SIM2D_FLAGS, in
+      # /tmp/sim2d_VARIANT, where a later call on the same machine finds the dataset and the
+      # finished runs and resumes the others. The log in $OUT/sim_study.log (without
+      # progress bars), every finished run's metrics.jsonl and best.json in
+      # $OUT/sim2d_runs.tar.gz every 30 s, the study's study.md, study.json and
+      # distance_to_goal.png and its episodes (eval_metrics.json.gz) in $OUT once it ends,
+      # the wall time in $OUT/sim2d_times.txt.
+      out=${OUT:-/tmp}; variant=${SIM2D_VARIANT:-sim2d}; dir=/tmp/sim2d_$variant
+      export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
+      start=$SECONDS
+      (while sleep 30; do (cd $dir && tar czf "$out/.runs.tmp" $(ls runs/*/metrics.jsonl \
+        runs/*/best.json 2> /dev/null) 2> /dev/null && mv "$out/.runs.tmp" "$out/sim2d_runs.tar.gz")
+      done) &
+      copier=$!
+      python3 -u -m poke_jax.experiments.sim_study --workdir $dir \
+        --config=poke_jax/configs/default.py:$variant --seeds ${SEEDS:-0,1,2} \
+        ${EPISODES:+--episodes $EPISODES} ${SIM2D_FLAGS:-} 2>&1 | tr '\r' '\n' | filter > "$out/sim_study.log"
+      status=${PIPESTATUS[0]}
+      kill $copier
+      echo "sim_study $variant seeds ${SEEDS:-0,1,2}: $((SECONDS - start)) s, exit $status" | tee -a "$out/sim2d_times.txt"
+      for f in study.md study.json distance_to_goal.png; do cp $dir/$f "$out/" 2> /dev/null; done
+      [ -f $dir/eval/metrics.json ] && gzip -c $dir/eval/metrics.json > "$out/eval_metrics.json.gz"
+      tail -30 "$out/sim_study.log";;
     generate) python3 -m poke_jax.experiments.generate --workdir /tmp/gen --config.data.backend=mjx \
         --config.data.num_pokes=100000 --config.data.batch_size=8192 2>&1 | tail -2 | filter;;
   esac
