@@ -2,15 +2,14 @@
 of the 2-D study, from its episodes, with two-level intervals on the failure rates:
   python experiments/results/sim_study_cpu/success.py experiments/results/sim_study_cpu/eval_metrics.json.gz
 """
-import gzip
-import json
 import sys
 
 import numpy as np
 
 from poke_jax import studies
+from poke_jax.evaluation import metrics
 
-suite = json.load(gzip.open(sys.argv[1]))['far']
+suite = metrics.read_results(sys.argv[1])['far']
 # The seeds of the study: those of its joint runs at the first size.
 seeds = sorted(int(l.rpartition('_s')[2]) for l in suite if l.startswith('greedy@joint_10000_s'))
 
