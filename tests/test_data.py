@@ -139,7 +139,7 @@ def test_a_diverged_poke_becomes_a_step_without_a_poke(backend, tmp_path, monkey
   config.data.no_poke_fraction = 0.0
   collector = collect.Collector(config, 0, backend)
   real_poke, calls = collector.backend.poke, []
-  def flinging_poke(state, actions, skip):
+  def flinging_poke(state, actions, skip, *placing):
     if not calls:
       dof = collector.world.dof_adr[int(np.argmax(np.asarray(state.object_mask)[0]))]
       if backend == 'mujoco':
@@ -150,7 +150,7 @@ def test_a_diverged_poke_becomes_a_step_without_a_poke(backend, tmp_path, monkey
         state = state.replace(data=state.data.replace(
             qvel=state.data.qvel.at[0, dof].set(1e30)))
     calls.append(state)
-    return real_poke(state, actions, skip)
+    return real_poke(state, actions, skip, *placing)
   collector.backend.poke = flinging_poke
   examples = {(int(ex['episode_id']), int(ex['step'])): ex
               for ex in collector.episodes(np.array([0, 1]))}

@@ -100,3 +100,23 @@ def test_jittered_layout_moves_each_object_a_little(world, rollout):
   tipped = qpos.at[world.qpos_adr[slot] + 3 + np.arange(4)].set(
       jnp.array([np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]))   # On its side.
   assert not bool(world.jittered_layout(tipped, jax.random.key(3), radius, turn)[2])
+
+
+def test_poke_or_place_is_the_poke_or_the_placement(world, fns, rollout):
+  """One loop of physics steps for both: the worlds placed again end as `place_batch`
+  leaves them, the others as `poke_batch` does, each world taking its own steps (up to the
+  rounding of two compiled programs: 10 um, 0.1 mm/s, far below the rest speed)."""
+  state, action, after = rollout
+  place = np.arange(BATCH) % 3 == 0
+  keys = jax.random.split(jax.random.key(4), BATCH)
+  xy, yaw, _ = jax.vmap(lambda q, k: world.jittered_layout(q, k, 0.02, 0.5))(
+      state.data.qpos, keys)
+  both = fns['poke_or_place'](state, action, jnp.asarray(place), xy, yaw)
+  placed = fns['place'](state.object_mask, xy, yaw)
+  for name, tol in (('qpos', 1e-5), ('qvel', 1e-4)):
+    want = np.where(place[:, None], getattr(placed.data, name), getattr(after.data, name))
+    np.testing.assert_allclose(np.asarray(getattr(both.data, name)), want, atol=tol,
+                               err_msg=name)
+  np.testing.assert_array_equal(
+      np.asarray(both.num_steps), np.where(place, placed.num_steps, after.num_steps))
+  assert np.asarray(placed.num_steps)[place].max() < np.asarray(after.num_steps).max()

@@ -90,6 +90,26 @@ def largest_shift(pos_a: np.ndarray, pos_b: np.ndarray, mask: np.ndarray) -> np.
   return np.max(np.where(mask, shift, 0.0), axis=-1)
 
 
+class StepCount:
+  """Physics steps of a collector's calls: `stepped`, the world-steps its batches computed
+  (MJX steps every world of a batch until the slowest rests; the C engine steps each world
+  it runs, padding included), and `needed`, the steps the worlds that had work took
+  (their `num_steps`). needed / stepped is the share of the physics that did work."""
+
+  def __init__(self):
+    self.stepped = self.needed = 0
+
+  def add(self, num_steps, working, lockstep: bool) -> None:
+    """One call's `num_steps` [B] (every world it stepped) and which worlds had work
+    (`working` [B]); `lockstep`: every world stepped until the slowest was done."""
+    num_steps = np.asarray(num_steps)
+    self.stepped += int(num_steps.max(initial=0)) * len(num_steps) if lockstep else int(num_steps.sum())
+    self.needed += int(num_steps[np.asarray(working)].sum())
+
+  def share(self) -> float:
+    return self.needed / max(self.stepped, 1)
+
+
 def mjx_devices(impl: str) -> list:
   """The devices MJX's batches of worlds are sharded over: every local accelerator with the
   'jax' implementation; the first device with Warp's kernels, and on a CPU, whose devices
@@ -110,18 +130,30 @@ class _MjxBackend:
     devices = np.asarray(mjx_devices(world.impl))
     self.sharding = NamedSharding(Mesh(devices, ('worlds',)), P('worlds'))
     self.batch_multiple = devices.size
+    self.steps = StepCount()
 
   def reset(self, keys):
-    return self.fns['reset'](jax.device_put(keys, self.sharding))
+    state = self.fns['reset'](jax.device_put(keys, self.sharding))
+    self.steps.add(state.num_steps, np.ones(len(keys), bool), lockstep=True)
+    return state
 
-  def poke(self, state, actions, skip):
-    actions, skip = jax.device_put((actions, jnp.asarray(skip)), self.sharding)
-    return self.world.select(skip, state, self.fns['poke'](state, actions))
+  def poke(self, state, actions, skip, place, xy, yaw):
+    """`state` with the worlds not `skip` [B] poked by `actions` [B, 4] and the worlds
+    `place` (some of `skip`) placed again at layouts xy [B, N, 2], yaw [B, N]: one loop of
+    physics steps for both (`PokeWorld.poke_or_place_batch`)."""
+    actions, skip, place, xy, yaw = jax.device_put(
+        (actions, jnp.asarray(skip), jnp.asarray(place), jnp.asarray(xy), jnp.asarray(yaw)),
+        self.sharding)
+    new = self.fns['poke_or_place'](state, actions, place, xy, yaw)
+    self.steps.add(new.num_steps, ~np.asarray(skip) | np.asarray(place), lockstep=True)
+    return self.world.select(skip & ~place, state, new)
 
   def place(self, state, where, xy, yaw):
     """`state` with the worlds `where` [B] placed again at layouts xy [B, N, 2], yaw [B, N]."""
     xy, yaw = jax.device_put((jnp.asarray(xy), jnp.asarray(yaw)), self.sharding)
-    return self.select(where, self.fns['place'](state.object_mask, xy, yaw), state)
+    placed = self.fns['place'](state.object_mask, xy, yaw)
+    self.steps.add(placed.num_steps, where, lockstep=True)
+    return self.select(where, placed, state)
 
   def select(self, cond, a, b):
     """Per world: `a` where cond [B] holds, else `b`."""
@@ -146,9 +178,12 @@ class _CpuBackend:
 
   def __init__(self, world, num_threads):
     self.physics = cpu_physics.CpuPhysics(world, num_threads or None)
+    self.steps = StepCount()
 
   def reset(self, keys):
-    return self.physics.reset(keys)
+    state = self.physics.reset(keys)
+    self.steps.add(state.num_steps, np.ones(len(keys), bool), lockstep=False)
+    return state
 
   def _update(self, state, where, fn):
     """`state` with worlds `where` replaced by fn(sub-state of those worlds, their
@@ -165,13 +200,16 @@ class _CpuBackend:
                                  state.object_mask[padded], state.num_steps[padded])
       new = fn(sub, padded)
       n = len(idx)
+      self.steps.add(new.num_steps, np.arange(len(padded)) < n, lockstep=False)
       qpos[idx], qvel[idx], steps[idx] = new.qpos[:n], new.qvel[:n], new.num_steps[:n]
     return cpu_physics.CpuState(qpos, qvel, state.object_mask, steps)
 
-  def poke(self, state, actions, skip):
+  def poke(self, state, actions, skip, place, xy, yaw):
+    """`_MjxBackend.poke`: the pokes, then the placements."""
     actions = np.asarray(actions)
-    return self._update(state, ~np.asarray(skip),
-                        lambda sub, idx: self.physics.poke(sub, actions[idx]))
+    new = self._update(state, ~np.asarray(skip),
+                       lambda sub, idx: self.physics.poke(sub, actions[idx]))
+    return self.place(new, place, xy, yaw) if np.any(place) else new
 
   def place(self, state, where, xy, yaw):
     xy, yaw = np.asarray(xy), np.asarray(yaw)
@@ -266,7 +304,12 @@ class Collector:
       keys = jax.vmap(lambda k: jax.random.split(jax.random.fold_in(k, step + 1), 3))(ep_keys)
       poke = jax.device_get(self._sample(frame, keys[:, 0]))
       skip = np.asarray(jax.vmap(jax.random.uniform)(keys[:, 1])) < cfg.data.no_poke_fraction
-      new = self.backend.poke(state, jnp.asarray(poke['action']), skip)
+      # A step without a poke shows the scene placed again nearby (`jittered_layout`), in
+      # the same loop of physics steps as the other worlds' pokes.
+      xy, yaw, upright = jax.device_get(self._jitter(self.backend.qpos(state), keys[:, 2]))
+      placeable = upright & (tolerance > 0)
+      want = skip & placeable
+      new = self.backend.poke(state, jnp.asarray(poke['action']), skip, want, xy, yaw)
       # A poke whose physics diverged (`world.sound`; rare: an object flung, then met by the
       # finger) is undone, and its step becomes one that executes no poke.
       diverged = ~skip & ~self.backend.sound(new)
@@ -274,13 +317,15 @@ class Collector:
         new = self.backend.select(diverged, state, new)
         skip = skip | diverged
         self.diverged += int(diverged[:real].sum())
+        again = diverged & placeable
+        if again.any():
+          new = self.backend.place(new, again, xy, yaw)
+          want = want | again
       unchanged = skip.copy()      # Pairs that show the very same scene twice.
-      xy, yaw, upright = jax.device_get(self._jitter(self.backend.qpos(state), keys[:, 2]))
-      want = skip & upright & (tolerance > 0)
       if want.any():
-        placed = self.backend.place(new, want, xy, yaw)
-        ok = want & (largest_shift(pos, self.backend.pose(placed)[0], mask) < tolerance)
-        new = self.backend.select(ok, placed, new)
+        # A placed scene that strays as far as a poke moves objects shows the scene unmoved.
+        ok = want & (largest_shift(pos, self.backend.pose(new)[0], mask) < tolerance)
+        new = self.backend.select(want & ~ok, state, new)
         unchanged &= ~ok
       state = new
       after = self._render(*self.backend.geoms(state), ep_keys, image_keys(step + 1))

@@ -6,7 +6,10 @@
 world: physics steps/s (MJX steps of all worlds in a batch, inside `jit(vmap(poke))`),
 pokes/s, and rendered images/s (`jit(vmap(render))`), on whatever device JAX picked.
 data: dataset-synthesis pairs/s including both images and labels (`Collector.episodes`,
-no disk writes), for each physics backend at 64x64 and 227x227 (`--backends`, `--sizes`).
+no disk writes), for each physics backend at 64x64 and 227x227 (`--backends`, `--sizes`),
+and where its physics goes: the world-steps per pair that the batches compute and the
+share of them that a world needed (`collect.StepCount`; MJX steps a whole batch until its
+slowest world rests).
 train: training samples/s and model FLOPs utilization of `train_step`.
 write: TFDS writes of dataset pairs/s (`--batch` canned pairs of each `--sizes` image
 size through the dataset builder, no physics): what `generate` adds to synthesis.
@@ -87,6 +90,7 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
   with config.unlocked():
     config.render.height = config.render.width = size
   collector = collect.Collector(config, 0, backend)
+  pokes = config.data.pokes_per_episode
   pools = world_lib.num_pools(config.sim)
   ids = lambda r: pools * (np.arange(batch) + r * batch)   # Episodes of pool 0.
   start = time.perf_counter()
@@ -99,8 +103,11 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
       pairs += 1
   seconds = time.perf_counter() - start
   impl = {'mjx_impl': collector.world.impl} if backend == 'mjx' else {}
+  steps = collector.backend.steps
   return {'backend': backend, **impl, 'image': f'{size}x{size}', 'episodes per batch': batch,
-          'first batch s incl. compile': first, 'pairs_per_s': pairs / seconds}
+          'first batch s incl. compile': first, 'pairs_per_s': pairs / seconds,
+          'world-steps per pair': steps.stepped / ((repeats + 1) * batch * pokes),
+          'of them needed %': 100 * steps.share()}
 
 
 def benchmark_write(config, size: int, pairs: int) -> dict:

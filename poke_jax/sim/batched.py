@@ -19,8 +19,8 @@ from poke_jax.sim import world as world_lib
 
 
 def jitted(world: world_lib.PokeWorld) -> dict[str, Callable]:
-  """The world's functions for batches of worlds, jitted, keyed by name: reset, place, poke
-  (the *_batch functions), render, random_pokes, pose (vmapped over qpos and geom poses,
+  """The world's functions for batches of worlds, jitted, keyed by name: reset, place, poke,
+  poke_or_place (the *_batch functions), render, random_pokes, pose (vmapped over qpos and geom poses,
   so that they work for either MJX implementation). `reset` is the scene sampler's program
   followed by `place`'s, so that the settling, a minute's compile on a CPU, compiles once
   for both."""
@@ -40,6 +40,7 @@ def jitted(world: world_lib.PokeWorld) -> dict[str, Callable]:
 
   return dict(reset=reset, place=place,
               poke=jax.jit(world.poke_batch),
+              poke_or_place=jax.jit(world.poke_or_place_batch),
               render=jax.jit(world.render_batch, compiler_options=render_lib.COMPILER_OPTIONS),
               random_pokes=jax.jit(random_pokes), pose=jax.jit(pose))
 

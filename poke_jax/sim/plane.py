@@ -144,9 +144,11 @@ class PlaneWorld(world_lib.PokeWorld):
     rows = jnp.stack([force[:, 0], force[:, 1], zeros, zeros, zeros, torque], -1)
     return jnp.where(hit[:, None], rows, 0.0)
 
-  def poke_batch(self, state: world_lib.State, action: jax.Array) -> world_lib.State:
-    """`poke` for a batch: the force of each world's poke for `sim.push_steps` steps, then
-    steps until its objects rest."""
+  def _poke_program(self, state: world_lib.State, action: jax.Array,
+                    poking: jax.Array | None = None):
+    """A batch's poke as `_simulate` runs it: the force of each world's poke for
+    `sim.push_steps` steps, then steps until its objects rest; worlds not `poking` [B]
+    get no force."""
     mask = state.object_mask
     n = self.config.push_steps
     rows = jax.vmap(self.wrench)(state.data.qpos, action)                  # [B, N, 6]
@@ -157,9 +159,8 @@ class PlaneWorld(world_lib.PokeWorld):
       return (i < n) | self._settling(d, mask, i - n)
 
     def drive(d, i):
-      on = (i < n)[:, None, None]
+      on = i < n if poking is None else (i < n) & poking
       return d.replace(xfrc_applied=d.xfrc_applied.at[:, self.body_ids].set(
-          jnp.where(on, rows, 0.0).astype(dtype)))
+          jnp.where(on[:, None, None], rows, 0.0).astype(dtype)))
 
-    data, steps = self._simulate(data, busy, drive)
-    return world_lib.State(data=self._kinematics(data), object_mask=mask, num_steps=steps)
+    return data, busy, drive

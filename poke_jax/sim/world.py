@@ -320,6 +320,33 @@ class PokeWorld:
     view) the settling: one `mjx.step` in the compiled program instead of two, which halves
     the poke's compile time.
     """
+    data, busy, drive = self._poke_program(state, action)
+    data, steps = self._simulate(data, busy, drive)
+    return State(data=self._kinematics(data), object_mask=state.object_mask, num_steps=steps)
+
+  def poke_or_place_batch(self, state: State, action: jax.Array, place: jax.Array,
+                          xy: jax.Array, yaw: jax.Array) -> State:
+    """Per world of a batch: `poke_batch`'s poke `action` [B, 4] where place [B] is False,
+    else `place_batch`'s scene of the world's objects placed again at xy [B, N, 2], yaw
+    [B, N], both in one loop of physics steps.
+
+    Data collection shows a share of its steps without a poke, each a scene placed again
+    and settled: run beside the pokes, that settling costs a batch no steps of its own,
+    where a `place_batch` after `poke_batch` steps the whole batch again until its slowest
+    placed world rests. Each world's physics is that of the separate call's."""
+    mask = state.object_mask
+    data, busy, drive = self._poke_program(state, action, poking=~place)
+    fresh = self._pin(self._batch_data(jax.vmap(self.initial_qpos)(mask, xy, yaw)), mask,
+                      self._retracted(mask.shape[0]))
+    data = self._where(place, fresh, data)
+    settle = lambda d, i: jnp.where(place, self._settling(d, mask, i), busy(d, i))
+    data, steps = self._simulate(data, settle, drive)
+    return State(data=self._kinematics(data), object_mask=mask, num_steps=steps)
+
+  def _poke_program(self, state: State, action: jax.Array, poking: jax.Array | None = None):
+    """A batch's poke as `_simulate` runs it: (initial data, busy, drive). Worlds not
+    `poking` [B] (None: every world pokes) are driven by nothing: their finger stays where
+    `_pin` put it."""
     cfg = self.config
     mask = state.object_mask
     p1, p2 = jax.vmap(poke_endpoints)(action)
@@ -329,18 +356,19 @@ class PokeWorld:
     hover = jnp.concatenate([p1, jnp.full((batch, 1), cfg.hover_height, p1.dtype)], -1)
     retract = self._retracted(batch)
     data = self._pin(state.data, mask, hover)
+    driven = (lambda x: x) if poking is None else (lambda x: x & poking)
 
     def busy(d, i):
       # At least one step after the finger is pinned out of view at i == n.
       return (i <= n) | self._settling(d, mask, i - n)
 
     def drive(d, i):
-      d = self._where(i == n, self._pin(d, mask, retract), d)
+      d = self._where(driven(i == n), self._pin(d, mask, retract), d)
       target = jnp.take_along_axis(targets, jnp.minimum(i, n - 1)[:, None, None], 1)[:, 0]
-      return d.replace(ctrl=jnp.where((i < n)[:, None], target.astype(d.ctrl.dtype), d.ctrl))
+      return d.replace(ctrl=jnp.where(driven(i < n)[:, None], target.astype(d.ctrl.dtype),
+                                      d.ctrl))
 
-    data, steps = self._simulate(data, busy, drive)
-    return State(data=self._kinematics(data), object_mask=mask, num_steps=steps)
+    return data, busy, drive
 
   def per_world(self, states: State) -> State:
     """A batch's states without what MJX's implementation keeps beside the public fields
