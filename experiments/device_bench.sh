@@ -82,16 +82,18 @@ for part in "$@"; do
         --config.data.backend=mujoco --config.data.num_pokes=$pairs ${GENERATE_FLAGS:-} 2>&1 | tail -1 | filter
       python3 experiments/sweep.py --seeds "${SEEDS:-0}" --data_dir /tmp/sw$pairs/data \
         --out /tmp/sweep$pairs ${SWEEP:-base} 2>&1 | grep '^{' | tee -a "${OUT:-/tmp}/sweep.jsonl";;
-    torch) # The `paper` training step in JAX, in PyTorch (issue 4's side-by-side), in JAX
-      # with conv1 over 4 x 4 pixel blocks (model.conv1=space_to_depth), then direct again,
-      # and in JAX with reduce_window pooling (model.pool=window, the earlier default).
+    torch) # The `paper` training step in JAX (the variant's conv1 over 4 x 4 pixel blocks,
+      # model.conv1=space_to_depth), in PyTorch (issue 4's side-by-side), in JAX again with
+      # space_to_depth and with the strided conv1 (direct), and in JAX with the strided conv1
+      # and reduce_window pooling (model.pool=window, the earlier default).
       bench --only train --config=poke_jax/configs/default.py:paper
       python3 -c 'import torch; print("torch", torch.__version__)' && python3 experiments/torch_compare.py --steps 50
       for conv1 in space_to_depth direct; do
         bench --only train --config=poke_jax/configs/default.py:paper --config.model.conv1=$conv1 \
           | grep -E 'variant|samples_per_s|mfu'
       done
-      bench --only train --config=poke_jax/configs/default.py:paper --config.model.pool=window \
+      bench --only train --config=poke_jax/configs/default.py:paper --config.model.conv1=direct \
+        --config.model.pool=window \
         | grep -E 'variant|samples_per_s|mfu';;
     poker) # A learned poker at the paper's scale: $PAIRS pokes (default the gpu variant's
       # 100K) generated with the C engine on the host's cores (rendered on the GPU; on an H200

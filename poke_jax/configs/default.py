@@ -311,6 +311,10 @@ def get_config(variant: str = 'default') -> ml_collections.ConfigDict:
     config.model.inverse_hidden = 1024
     config.model.forward_hidden = 1024
     config.model.dtype = 'bfloat16'
+    # The same conv1 (function and parameters) as a stride-1 convolution over the image's
+    # 4 x 4 blocks: the training step runs 1.54x as fast on one H100 (26,514 against
+    # 17,242 samples/s; PyTorch's 16,457 in the same call: experiments/results/benchmarks.md).
+    config.model.conv1 = 'space_to_depth'
     config.train.batch_size = 256
     config.train.eval_batch_size = 256
     # On 100K pairs the validation loss is lowest after 1,500 to 2,000 steps of 256 and
