@@ -13,7 +13,9 @@ a resumed run reads exactly what an uninterrupted one would. Two modes
 
 from __future__ import annotations
 
+import concurrent.futures
 import functools
+import os
 
 import jax
 import jax.numpy as jnp
@@ -79,10 +81,29 @@ def read(source, indices, features=TRAIN_FEATURES) -> dict[str, np.ndarray]:
   return {k: np.stack([e[k] for e in examples]) for k in features}
 
 
-def read_all(source, chunk: int = 4096, features=TRAIN_FEATURES) -> dict[str, np.ndarray]:
-  parts = [read(source, range(i, min(i + chunk, len(source))), features)
-           for i in range(0, len(source), chunk)]
-  return {k: np.concatenate([p[k] for p in parts]) for k in features}
+def read_all(source, chunk: int = 1024, features=TRAIN_FEATURES,
+             workers: int | None = None) -> dict[str, np.ndarray]:
+  """`features` of every example of `source`, in order, as arrays [N, ...].
+
+  Each feature's array is allocated once and filled in place, chunk by chunk, by `workers`
+  threads (default: one per core, at most 16): a 100K-pair split at 227 x 227 holds 31 GB
+  of images, and stacking chunks and then concatenating them copied each byte twice into
+  fresh memory, one thread at a time. The threads overlap the shards' reads and the
+  decoding with those copies."""
+  n = len(source)
+  first = source[0]
+  out = {k: np.empty((n,) + np.shape(first[k]), np.asarray(first[k]).dtype) for k in features}
+
+  def fill(start: int) -> None:
+    examples = source.__getitems__(list(range(start, min(start + chunk, n))))
+    for k, array in out.items():
+      for i, example in enumerate(examples, start):
+        array[i] = example[k]
+
+  workers = workers or min(os.cpu_count() or 1, 16)
+  with concurrent.futures.ThreadPoolExecutor(workers) as pool:
+    list(pool.map(fill, range(0, n, chunk)))   # Raises the first chunk's error, if any.
+  return out
 
 
 def successors(episode: np.ndarray, step: np.ndarray, horizon: int) -> np.ndarray:
