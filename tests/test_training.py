@@ -132,32 +132,16 @@ def test_a_run_whose_config_json_predates_fields_resumes_unchanged(tmp_path):
 
 
 def test_read_all_is_every_example_in_order(tiny_dataset):
-  """The whole split in arrays, as the examples read one by one, whatever the chunks and
-  threads that fill them; an error in a chunk reaches the caller."""
+  """The whole split in arrays, as the examples read one by one, whatever the chunks."""
   _, data_dir, _ = tiny_dataset
   source = dataset.load(data_dir)['train']
   features = input_pipeline.TRAIN_FEATURES + ('episode_id',)
-  data = input_pipeline.read_all(source, chunk=5, features=features, workers=3)
+  data = input_pipeline.read_all(source, chunk=5, features=features)
   assert len(source) % 5 and all(len(v) == len(source) for v in data.values())
   for i in range(len(source)):
     example = source[i]
     for k in features:
       np.testing.assert_array_equal(data[k][i], example[k], err_msg=f'{i}.{k}')
-
-  class Failing:
-    def __len__(self):
-      return len(source)
-
-    def __getitem__(self, i):
-      return source[i]
-
-    def __getitems__(self, indices):
-      if len(source) - 1 in indices:
-        raise OSError('a shard cannot be read')
-      return source.__getitems__(indices)
-
-  with pytest.raises(OSError, match='a shard cannot be read'):
-    input_pipeline.read_all(Failing(), chunk=5, workers=3)
 
 
 def test_far_goals_are_later_scenes_of_the_same_episode(tiny_dataset):

@@ -13,9 +13,7 @@ a resumed run reads exactly what an uninterrupted one would. Two modes
 
 from __future__ import annotations
 
-import concurrent.futures
 import functools
-import os
 
 import jax
 import jax.numpy as jnp
@@ -81,28 +79,23 @@ def read(source, indices, features=TRAIN_FEATURES) -> dict[str, np.ndarray]:
   return {k: np.stack([e[k] for e in examples]) for k in features}
 
 
-def read_all(source, chunk: int = 1024, features=TRAIN_FEATURES,
-             workers: int | None = None) -> dict[str, np.ndarray]:
+def read_all(source, chunk: int = 1024, features=TRAIN_FEATURES) -> dict[str, np.ndarray]:
   """`features` of every example of `source`, in order, as arrays [N, ...].
 
-  Each feature's array is allocated once and filled in place, chunk by chunk, by `workers`
-  threads (default: one per core, at most 16): a 100K-pair split at 227 x 227 holds 31 GB
-  of images, and stacking chunks and then concatenating them copied each byte twice into
-  fresh memory, one thread at a time. The threads overlap the shards' reads and the
-  decoding with those copies."""
+  Each feature's array is allocated once and filled in place, chunk by chunk: a 100K-pair
+  split at 227 x 227 holds 31 GB of images, and stacking chunks and then concatenating
+  them copied each byte twice into fresh memory. Decoding TFDS's examples holds the GIL,
+  so threads do not help: on one H100's host (16 cores) 16 threads read 18,000 pairs at
+  227 x 227 in 16.8 to 18.1 s, one thread in 12.8 to 14.7 s, the stacking code in 15.5 to
+  17.4 s (experiments/results/benchmarks.md)."""
   n = len(source)
   first = source[0]
   out = {k: np.empty((n,) + np.shape(first[k]), np.asarray(first[k]).dtype) for k in features}
-
-  def fill(start: int) -> None:
+  for start in range(0, n, chunk):
     examples = source.__getitems__(list(range(start, min(start + chunk, n))))
     for k, array in out.items():
       for i, example in enumerate(examples, start):
         array[i] = example[k]
-
-  workers = workers or min(os.cpu_count() or 1, 16)
-  with concurrent.futures.ThreadPoolExecutor(workers) as pool:
-    list(pool.map(fill, range(0, n, chunk)))   # Raises the first chunk's error, if any.
   return out
 
 
