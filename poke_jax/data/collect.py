@@ -195,7 +195,7 @@ class _CpuBackend:
     not for every count."""
     idx = np.nonzero(where)[0]
     qpos, qvel = state.qpos.copy(), state.qvel.copy()
-    steps = np.zeros_like(state.num_steps)
+    steps = state.num_steps.copy()
     if len(idx):
       step = -(-len(where) // 16)
       padded = np.concatenate([idx, np.repeat(idx[-1:], -len(idx) % step)])
