@@ -4,7 +4,8 @@
 # Parts: train (train-step benchmark, paper and default), eval (greedy episodes, batch
 # 1024), world (MJX physics and renderer, batch 4096, pool 0), data (synthesis pairs/s at
 # 64 px: mjx with 8192 worlds, or each of $WORLDS, mujoco on all cores with 1024), data227 (both at 227 px),
-# generate (100K pokes, mjx backend, 8192 worlds a batch, into /tmp/gen),
+# generate ($PAIRS, default 100K, pokes, mjx backend, 8192 worlds a batch, into /tmp/gen; with
+# GENERATE_TWICE=1 again into /tmp/gen2 with warm caches),
 # scale (issue 6, on a kind with several GPUs: paper training samples/s and mjx synthesis
 # pairs/s on 1, 2, 4 and 8 GPUs, weak scaling: per-GPU batch fixed), sweep (training choices
 # of the default model: validation accuracies of the runs in $SWEEP, see experiments/sweep.py),
@@ -379,7 +380,14 @@ for part in "$@"; do
       for f in study.md study.json distance_to_goal.png; do cp $dir/$f "$out/" 2> /dev/null; done
       [ -f $dir/eval/metrics.json ] && gzip -c $dir/eval/metrics.json > "$out/eval_metrics.json.gz"
       tail -30 "$out/sim_study.log";;
-    generate) python3 -m poke_jax.experiments.generate --workdir /tmp/gen --config.data.backend=mjx \
-        --config.data.num_pokes=100000 --config.data.batch_size=8192 2>&1 | tail -2 | filter;;
+    generate) # $PAIRS (default 100K) with mjx into /tmp/gen, its wall time and size; with
+      # GENERATE_TWICE=1 the same again into /tmp/gen2, MuJoCo Warp's kernel cache and JAX's
+      # compilation cache then warm.
+      for dir in /tmp/gen $([ "${GENERATE_TWICE:-0}" = 1 ] && echo /tmp/gen2); do
+        start=$(date +%s)
+        python3 -m poke_jax.experiments.generate --workdir $dir --config.data.backend=mjx \
+          --config.data.num_pokes=${PAIRS:-100000} --config.data.batch_size=8192 2>&1 | tail -2 | filter
+        echo "$dir: $(( $(date +%s) - start )) s wall, $(du -sh $dir/data | cut -f1)"
+      done;;
   esac
 done
