@@ -28,6 +28,19 @@ from poke_jax.sim import world as world_lib
 TINY = f'--config={ROOT}/poke_jax/configs/default.py:tiny'
 
 
+def test_step_count_of_lockstep_and_free_batches():
+  """A lockstep batch (MJX) computes its slowest world's steps for every world; a batch of
+  free worlds (the C engine) computes each world's own; only the worlds with work count as
+  needed."""
+  count = collect.StepCount()
+  count.add(np.array([10, 4, 7]), np.array([True, False, True]), lockstep=True)
+  assert (count.stepped, count.needed) == (30, 17)
+  count.add(np.array([5, 3]), np.array([True, True]), lockstep=False)
+  assert (count.stepped, count.needed) == (38, 25)
+  assert count.share() == pytest.approx(25 / 38)
+  assert collect.StepCount().share() == 0.0
+
+
 def test_label_bins():
   bins = labels.Bins(length_range=(0.04, 0.12))
   assert int(labels.location_bin(bins, jnp.array([0.0, 0.0]), 64, 64)) == 0
