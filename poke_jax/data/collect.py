@@ -144,12 +144,13 @@ class _MjxBackend:
     """`state` with the worlds not `skip` [B] poked by `actions` [B, 4] and the worlds
     `place` (some of `skip`) placed again at layouts xy [B, N, 2], yaw [B, N]: one loop of
     physics steps for both (`PokeWorld.poke_or_place_batch`)."""
-    actions, skip, place, xy, yaw = jax.device_put(
-        (actions, jnp.asarray(skip), jnp.asarray(place), jnp.asarray(xy), jnp.asarray(yaw)),
+    working = ~np.asarray(skip) | np.asarray(place)
+    actions, idle, place, xy, yaw = jax.device_put(
+        (actions, jnp.asarray(~working), jnp.asarray(place), jnp.asarray(xy), jnp.asarray(yaw)),
         self.sharding)
     new = self.fns['poke_or_place'](state, actions, place, xy, yaw)
-    self.steps.add(new.num_steps, ~np.asarray(skip) | np.asarray(place), lockstep=True)
-    return self.world.select(skip & ~place, state, new)
+    self.steps.add(new.num_steps, working, lockstep=True)
+    return self.world.select(idle, state, new)
 
   def place(self, state, where, xy, yaw):
     """`state` with the worlds `where` [B] placed again at layouts xy [B, N, 2], yaw [B, N]."""

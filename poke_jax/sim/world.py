@@ -301,10 +301,15 @@ class PokeWorld:
   def _kinematics(self, data: mjx.Data) -> mjx.Data:
     return self._batch_fn(mjx.kinematics)(data)
 
+  def _placed_data(self, mask: jax.Array, xy: jax.Array, yaw: jax.Array) -> mjx.Data:
+    """Fresh data of a batch of scenes before settling (`initial_qpos`), pinned with the
+    finger retracted."""
+    data = self._batch_data(jax.vmap(self.initial_qpos)(mask, xy, yaw))
+    return self._pin(data, mask, self._retracted(mask.shape[0]))
+
   def place_batch(self, mask: jax.Array, xy: jax.Array, yaw: jax.Array) -> State:
     """`place` for a batch: mask [B, N], xy [B, N, 2], yaw [B, N]."""
-    data = self._batch_data(jax.vmap(self.initial_qpos)(mask, xy, yaw))
-    data = self._pin(data, mask, self._retracted(mask.shape[0]))
+    data = self._placed_data(mask, xy, yaw)
     data, steps = self._simulate(data, lambda d, i: self._settling(d, mask, i),
                                  lambda d, i: d)
     return State(data=self._kinematics(data), object_mask=mask, num_steps=steps)
@@ -336,9 +341,7 @@ class PokeWorld:
     placed world rests. Each world's physics is that of the separate call's."""
     mask = state.object_mask
     data, busy, drive = self._poke_program(state, action, poking=~place)
-    fresh = self._pin(self._batch_data(jax.vmap(self.initial_qpos)(mask, xy, yaw)), mask,
-                      self._retracted(mask.shape[0]))
-    data = self._where(place, fresh, data)
+    data = self._where(place, self._placed_data(mask, xy, yaw), data)
     settle = lambda d, i: jnp.where(place, self._settling(d, mask, i), busy(d, i))
     data, steps = self._simulate(data, settle, drive)
     return State(data=self._kinematics(data), object_mask=mask, num_steps=steps)
