@@ -1,6 +1,7 @@
 """Poke data synthesis: sampler, labels, backend agreement, the TFDS dataset, bad input."""
 
 import dataclasses
+import os
 import re
 import subprocess
 import sys
@@ -21,6 +22,7 @@ from poke_jax.configs import default
 from poke_jax.data import collect
 from poke_jax.data import dataset
 from poke_jax.data import labels
+from poke_jax.data import shards
 from poke_jax.sim import batched
 from poke_jax.sim import cpu_physics
 from poke_jax.sim import world as world_lib
@@ -244,21 +246,28 @@ def test_dataset_pairs_chain_and_no_pokes(tiny_dataset):
     assert m[0] and np.all(e['object_id'][m] >= 0) and np.all(e['object_id'][~m] == -1)
 
 
-def test_same_config_same_dataset_whatever_the_compression(tiny_dataset, tmp_path, monkeypatch):
+def test_same_config_same_dataset_whatever_the_compression_and_writers(tiny_dataset, tmp_path,
+                                                                     monkeypatch):
+  """zstd:3 shards written by two writer processes hold the records of the fixture's
+  zstd:1 shards, written in the writing thread, in every split and order."""
   config, data_dir, _ = tiny_dataset
   assert config.data.compression == 'zstd:1'
+  assert shards.auto_processes(config.data.writers) == 0 or os.cpu_count() >= 8
   scratch, again = tmp_path / 'scratch', tmp_path / 'data'
   scratch.mkdir()
   monkeypatch.setattr(tempfile, 'tempdir', str(scratch))   # The process's temporary dir.
   zstd = config.copy_and_resolve_references()
   zstd.data.compression = 'zstd:3'
-  dataset.generate(zstd, again)
+  zstd.data.writers = 2
+  summary = dataset.generate(zstd, again)
+  assert 'writing in 2 processes' in summary
   assert not list(scratch.iterdir())   # The build leaves nothing behind there.
-  a, b = dataset.load(data_dir)['validation'], dataset.load(again)['validation']
-  assert len(a) == len(b)
-  for i in range(len(a)):
-    for key in a[i]:
-      np.testing.assert_array_equal(a[i][key], b[i][key], err_msg=key)
+  for split, a in dataset.load(data_dir).items():
+    b = dataset.load(again)[split]
+    assert len(a) == len(b) > 0
+    for i in range(len(a)):
+      for key in a[i]:
+        np.testing.assert_array_equal(a[i][key], b[i][key], err_msg=f'{split} {i} {key}')
   assert 'already complete' in dataset.generate(config, again)
   # The builder writes its shards with the config's compression.
   writer = dataset.builder(zstd, again)._example_writer()   # pylint: disable=protected-access
@@ -272,6 +281,15 @@ def test_same_config_same_dataset_whatever_the_compression(tiny_dataset, tmp_pat
     assert array_record_data_source.ArrayRecordDataSource([str(path)]).__getitems__(
         list(range(len(records)))) == records
   assert sizes['zstd:3'] <= sizes['zstd:1'] < sizes['uncompressed'] / 4   # 64 KB blocks
+
+
+def test_writer_processes():
+  assert [shards.auto_processes(-1, cpus) for cpus in (1, 2, 4, 8, 16, 64)] == [0, 0, 0, 4, 8, 8]
+  assert shards.auto_processes(3, 2) == 3 and shards.auto_processes(0, 64) == 0
+  config = default.get_config('tiny')
+  config.data.writers = -2
+  with pytest.raises(ValueError, match='data.writers=-2'):
+    dataset.validate(config)
 
 
 def test_different_config_is_refused(tiny_dataset):

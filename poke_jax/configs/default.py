@@ -79,6 +79,10 @@ def data_config() -> ml_collections.ConfigDict:
       # are 9 to 24% smaller and 1.4x to 1.5x slower to write), 'snappy' or 'uncompressed'.
       # Not part of what the dataset is.
       compression='zstd:1',
+      # Processes that encode, serialize and write the shards side by side (0: the writing
+      # thread of the simulating process; -1: half the cores, at most 8, on machines of 8
+      # cores or more, else 0). Not part of what the dataset is: the shards' bytes are the same.
+      writers=-1,
       # 'No poke' (the 11th length bin) labels pairs in which no object moved
       # no_poke_distance (m) or more: eval.success_distance, so that a planner that stops
       # on it stops once the goal is reached within the evaluation's tolerance (half of it

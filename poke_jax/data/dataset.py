@@ -18,7 +18,6 @@ import json
 import math
 import os
 import pathlib
-import re
 import shutil
 import time
 
@@ -26,14 +25,13 @@ import ml_collections
 import numpy as np
 import tensorflow_datasets as tfds
 import tqdm
-from array_record.python import array_record_module
-from tensorflow_datasets.core import file_adapters
-from tensorflow_datasets.core import writer as writer_lib
+from tensorflow_datasets.core import dataset_builder
 
 from poke_jax import locks
 from poke_jax import prefetch
 from poke_jax import timing
 from poke_jax.data import collect
+from poke_jax.data import shards
 from poke_jax.sim import mjx_impl
 from poke_jax.sim import render as render_lib
 from poke_jax.sim import scene
@@ -92,7 +90,7 @@ def features(config) -> tfds.features.FeaturesDict:
 def config_fingerprint(config) -> str:
   """The parts of the config that determine the dataset, as canonical JSON."""
   data = {k: v for k, v in config.data.to_dict().items()
-          if k not in ('batch_size', 'num_threads', 'compression')}
+          if k not in ('batch_size', 'num_threads', 'compression', 'writers')}
   data['backend'] = resolve_backend(config)
   # MJX's kernels matter only to the mjx backend (and differ in float rounding alone).
   data['mjx_impl'] = mjx_impl.resolve_impl(config.data.mjx_impl) if data['backend'] == 'mjx' else None
@@ -134,8 +132,13 @@ class Stats:
     self.diverged = 0   # Pokes undone because their physics diverged (`Collector.diverged`).
     self.translation = self.rotation = 0.0
     # Seconds the background thread spent simulating and rendering batches (compilation
-    # included), and seconds the writer waited for it.
+    # included), and seconds the writing thread waited for it.
     self.simulate_s = self.wait_s = 0.0
+    # Writer processes (0: the writing thread serialized and wrote the shards itself),
+    # the seconds they spent writing shards, summed, and the seconds from the
+    # simulation's end to the last shard's.
+    self.writers = 0
+    self.write_s = self.drain_s = 0.0
 
   def add(self, ex):
     self.no_poke += bool(ex['no_poke'])
@@ -152,13 +155,22 @@ class Stats:
 
   def wall_split(self, seconds: float, total: int, compiled: timing.CompileTime) -> str:
     """Where the wall time went: the simulation (in its thread, with JAX's compilation
-    of it) and the writer (TFDS's encoding, serialization and writing: the wall time less
-    its waits for the simulation). The two overlap, so they may add up to more."""
+    of it) and the writing (TFDS's encoding, serialization and array_record's writes:
+    in the writing thread, its wall time less its waits for the simulation; in writer
+    processes, the seconds they spent, summed). The two overlap, so they may add up to
+    more."""
     rate = lambda s: f'{total / max(s, 1e-9):.1f} pairs/s'
-    writing = max(seconds - self.wait_s, 0.0)
-    return (f'simulation {self.simulate_s:.1f} s ({rate(self.simulate_s)}), of which '
-            f'{compiled.describe()}; writing {writing:.1f} s ({rate(writing)}), waiting '
-            f'{self.wait_s:.1f} s for the simulation')
+    head = (f'simulation {self.simulate_s:.1f} s ({rate(self.simulate_s)}), of which '
+            f'{compiled.describe()}; ')
+    if not self.writers:
+      writing = max(seconds - self.wait_s, 0.0)
+      return head + (f'writing {writing:.1f} s ({rate(writing)}), waiting '
+                     f'{self.wait_s:.1f} s for the simulation')
+    plural = 'es' if self.writers > 1 else ''
+    return head + (f'writing in {self.writers} process{plural} {self.write_s:.1f} s of theirs '
+                   f'({rate(self.write_s)} in one), the last shard {self.drain_s:.1f} s '
+                   f'after the simulation; the writing thread waited {self.wait_s:.1f} s '
+                   f'for the simulation')
 
   def summary(self, seconds: float, total: int) -> str:
     n = max(self.pokes, 1)
@@ -179,39 +191,11 @@ class Stats:
 # one core of a 2-core AMD EPYC zstd:3 writes 170 to 270 MB/s, zstd:1 1.4x to 1.5x as
 # fast for 10% (64 x 64) to 30% (227 x 227) more disk; snappy's shards at 227 x 227 are
 # 2.5x zstd:3's (experiments/results/shard_compression.md). Readers detect a chunk's
-# compression.
-ZSTD_LEVELS = range(-5, 23)
+# compression. The options and the writer are `shards`'.
+ZSTD_LEVELS = shards.ZSTD_LEVELS
 TFDS_COMPRESSION = 'zstd:3'   # What a stored config without `data.compression` means.
-
-
-def shard_options(compression: str) -> str:
-  """array_record's writer options for `data.compression`; ValueError if unknown."""
-  kind, _, level = compression.partition(':')
-  known = compression in ('snappy', 'uncompressed') or (
-      kind == 'zstd' and re.fullmatch(r'-?\d+', level) is not None and int(level) in ZSTD_LEVELS)
-  if not known:
-    raise ValueError(f'unknown data.compression {compression!r}: choose zstd:LEVEL (LEVEL '
-                     f'{ZSTD_LEVELS.start} to {ZSTD_LEVELS.stop - 1}), snappy or uncompressed')
-  return f'group_size:1,{compression}'
-
-
-class CompressedExampleWriter(writer_lib.ExampleWriter):
-  """TFDS's array_record `ExampleWriter` (which writes each shard), with the
-  shards' compression chosen (`shard_options`): the builder's `_example_writer`, the seam
-  TFDS gives for it."""
-
-  def __init__(self, compression: str):
-    super().__init__(file_format=file_adapters.FileFormat.ARRAY_RECORD)
-    self.options = shard_options(compression)
-
-  def write(self, path, examples):
-    writer = array_record_module.ArrayRecordWriter(os.fspath(path), self.options)
-    try:
-      for _, serialized in examples:
-        writer.write(serialized)
-    finally:
-      writer.close()
-    return None   # array_record shards need no record positions (as TFDS's own writer).
+shard_options = shards.shard_options
+CompressedExampleWriter = shards.CompressedExampleWriter
 
 
 # Pairs a shard holds at most: about SHARD_BYTES of images (`shard_sizes`).
@@ -252,12 +236,13 @@ class _SplitStreams:
       raise RuntimeError(f'{left} simulated pairs fell in no shard')
 
 
-class PokeDataset(tfds.core.ShardBasedBuilder):
+class PokeDataset(dataset_builder.FileReaderBuilder):
   """Random pokes: (image_before, image_after, poke) with labels and ground truth.
 
   Each split's shards are written as its pairs are made, in the order they are made
-  (`_simulated_batches`): no example is written twice or read back before the last
-  shard, so the writer keeps pace with the simulation instead of following it."""
+  (`_simulated_batches`), by `data.writers` processes side by side (`shards.Writer`):
+  no example is written twice or read back before the last shard, so the writer keeps
+  pace with the simulation instead of following it."""
 
   VERSION = tfds.core.Version('1.4.0')
   RELEASE_NOTES = {'1.0.0': 'First release.',
@@ -292,23 +277,52 @@ class PokeDataset(tfds.core.ShardBasedBuilder):
     return info
 
   def _example_writer(self) -> CompressedExampleWriter:
-    return CompressedExampleWriter(self._poke_config.data.get('compression', TFDS_COMPRESSION))
+    return CompressedExampleWriter(self._compression())
 
-  def _shard_iterators_per_split(self, dl_manager):
-    """Each split's shards (`shard_sizes`), train first, all fed by one simulation of
-    every split (`_simulate`): TFDS writes train's shards as the pairs come, holding the
-    held-out splits' pairs, made beside them, until their own shards."""
-    del dl_manager
-    per_episode = self._poke_config.data.pokes_per_episode
-    splits = {name: ids for name, ids in episode_splits(self._poke_config).items() if len(ids)}
-    self._streams = streams = _SplitStreams(self._simulate(splits))
-    return {name: [functools.partial(streams.take, name, n)
-                   for n in shard_sizes(self._poke_config, len(ids) * per_episode)]
-            for name, ids in splits.items()}
+  def _compression(self) -> str:
+    return self._poke_config.data.get('compression', TFDS_COMPRESSION)
 
   def _download_and_prepare(self, dl_manager, download_config=None):
-    super()._download_and_prepare(dl_manager, download_config)
-    self._streams.finish()
+    """Each split's shards (`shard_sizes`), train first, all fed by one simulation of
+    every split (`_simulate`): train's shards are written as the pairs come, the held-out
+    splits' pairs, made beside them, held until their own shards. TFDS's
+    `ShardBasedBuilder` would write the shards one after another in this thread; here
+    `shards.Writer` writes them, TFDS's bytes, in `data.writers` processes."""
+    del dl_manager, download_config
+    cfg = self._poke_config
+    per_episode = cfg.data.pokes_per_episode
+    splits = {name: ids for name, ids in episode_splits(cfg).items() if len(ids)}
+    processes = shards.auto_processes(cfg.data.get('writers', -1))
+    total = sum(len(ids) for ids in splits.values()) * per_episode
+    bar = tqdm.tqdm(total=total, desc=f'writing ({processes or "this"} process'
+                    f'{"es" if processes > 1 else ""})', unit='pair', position=1)
+    writer = shards.Writer(self.info.features, self._compression(), processes, bar.update)
+    self.stats.writers = processes
+    streams = _SplitStreams(self._simulate(splits))
+    templates, sizes = {}, {}
+    try:
+      for name, ids in splits.items():
+        templates[name] = self._get_filename_template(split_name=name)
+        sizes[name] = shard_sizes(cfg, len(ids) * per_episode)
+        for index, n in enumerate(sizes[name]):
+          path = templates[name].sharded_filepath(shard_index=index, num_shards=len(sizes[name]))
+          writer.submit(path, [ex for _, ex in streams.take(name, n)])
+      streams.finish()
+      tic = time.perf_counter()
+      lengths, num_bytes = writer.finish()
+      self.stats.drain_s = time.perf_counter() - tic
+    finally:
+      writer.close()
+      bar.close()
+    self.stats.write_s = writer.busy_s
+    infos, start = [], 0
+    for name, n in sizes.items():
+      assert lengths[start:start + len(n)] == n, (name, lengths[start:start + len(n)], n)
+      infos.append(tfds.core.SplitInfo(name=name, shard_lengths=n,
+                                       num_bytes=sum(num_bytes[start:start + len(n)]),
+                                       filename_template=templates[name]))
+      start += len(n)
+    self.info.set_splits(tfds.core.SplitDict(infos))
 
   def _simulate(self, splits):
     """(split, key, example) of every split's examples, in a fixed order. The batches are
@@ -402,6 +416,7 @@ def validate(config) -> None:
   if config.data.batch_size <= 0:
     raise ValueError(f'data.batch_size={config.data.batch_size} must be positive')
   shard_options(config.data.get('compression', TFDS_COMPRESSION))
+  shards.auto_processes(config.data.get('writers', -1))
 
 
 def generate(config, data_dir: pathlib.Path) -> str:

@@ -30,6 +30,7 @@ from concurrent import futures
 import json
 import os
 import pathlib
+import time
 from typing import Sequence
 
 import jax
@@ -212,7 +213,10 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
   if out_dir is not None:
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+  seconds: dict = {}   # Where the time goes: tasks, each world's episodes, outputs.
+  tic = time.perf_counter()
   parts = {suite: pool_tasks(config, suite, num) for suite in suites}
+  seconds['tasks'] = time.perf_counter() - tic
   # Each world's work (every suite and planner that runs in it) is done together, and its
   # compiled programs are released before the next world's: an MJX episode program maps
   # thousands of code sections, and a process may hold about 65K (vm.max_map_count).
@@ -236,7 +240,10 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
         for planner in planners:
           sets = models.items() if planners_lib.uses_model(planner) else [(None, first)]
           for name, params in sets:
+            tic = time.perf_counter()
             traj = episodes.run(world, planner, config, params, tasks, keys=keys)
+            what = f'pool {world.pool} {"+".join(s for s, _, _ in group)} {label(planner, name)}'
+            seconds[what] = time.perf_counter() - tic
             for (suite, i, _), part in zip(group, episodes.split(traj, counts)):
               out[suite, label(planner, name), i] = part
       return out
@@ -277,7 +284,13 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
               f'stopped {r["stopped"]["mean"]:.2f}'
               + (f', physics diverged on {r["diverged"]}' if r['diverged'] else ''), flush=True)
   if out_dir is not None:
+    tic = time.perf_counter()
     write_outputs(out_dir, results, trajectories, ev.filmstrips)
+    seconds['outputs'] = time.perf_counter() - tic
+  if verbose:
+    print('evaluation seconds (episodes: compiling included, the worlds in '
+          f'{_threads(len(jobs))} thread(s)): '
+          + ', '.join(f'{k} {v:.1f}' for k, v in seconds.items()), flush=True)
   return results
 
 
