@@ -6,12 +6,15 @@ the parameters training kept for their validation loss and evaluates them in clo
 on the config's `eval` section (suites, planners, tasks a suite). It writes
 WORKDIR/eval/ (as `poke_jax.experiments.evaluate` does) and one summary,
 WORKDIR/pipeline.json and a short WORKDIR/pipeline.md: the wall seconds of each stage,
-the validation accuracies against chance, and the evaluation's table. The train entry
+the validation accuracies against chance, and the evaluation's table. On an accelerator
+(`eval.compile_early`) the evaluation's programs compile in a thread while it trains.
+The train entry
 point's short evaluation after training (`eval.after_training`) is `closed_loop` too.
 """
 
 from __future__ import annotations
 
+from concurrent import futures
 import json
 import pathlib
 import time
@@ -23,6 +26,7 @@ import ml_collections
 from poke_jax.evaluation import checkpoints
 from poke_jax.evaluation import metrics
 from poke_jax.evaluation import runner
+from poke_jax.planning import planners
 from poke_jax.training import trainer
 
 STAGES = ('generate', 'train', 'evaluate')
@@ -89,14 +93,30 @@ def run(config: ml_collections.ConfigDict, workdir: str | pathlib.Path,
   workdir.mkdir(parents=True, exist_ok=True)
   trainer.ensure_dataset(config, workdir)
   lap('generate')
+  e = config.eval
+  early = None
+  if runner.compiles_early(config):
+    # The evaluation's programs compile on the host's cores while the training runs on the
+    # accelerator (`runner.compile_episodes`); the evaluation then starts at once.
+    early = futures.ThreadPoolExecutor(1, thread_name_prefix='compile_episodes').submit(
+        runner.compile_episodes, config, planners.dummy_params(config), e.suites, e.planners,
+        e.num_episodes)
   summary = trainer.train_and_evaluate(config, workdir)
   lap('train')
-  e = config.eval
+  compiled_s = None
+  if early is not None:
+    try:
+      compiled_s = early.result()
+      print(f'pipeline: the evaluation\'s programs compiled in {compiled_s:.1f} s beside '
+            f'the training', flush=True)
+    except Exception as error:  # pylint: disable=broad-except
+      print(f'pipeline: compiling the evaluation beside the training failed ({error!r}); '
+            f'the evaluation compiles its programs itself', flush=True)
   results = closed_loop(config, workdir, workdir / 'eval', e.suites, e.planners, e.num_episodes)
   lap('evaluate')
   report = dict(workdir=str(workdir), variant=variant, stages_s=stages,
                 total_s=time.perf_counter() - start, train=summary,
-                evaluation=table_rows(results))
+                evaluation=table_rows(results), evaluation_compiled_early_s=compiled_s)
   (workdir / SUMMARY_FILE).write_text(json.dumps(report, indent=2, default=float))
   (workdir / 'pipeline.md').write_text(markdown(report))
   return report

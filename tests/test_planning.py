@@ -534,3 +534,30 @@ def test_episode_compiles_once_per_batch_size(evaluation, eval_config):
   episodes.release(world)
   assert episodes.act_fn(world, eval_config)._cache_size() == 0
   assert episodes.physics(world)['advance']._cache_size() == 0
+
+
+def test_programs_compiled_early_serve_the_evaluation(evaluation, eval_config):
+  """`runner.compile_episodes` (which the pipeline runs while it trains) compiles every
+  program the evaluation then runs: the evaluation adds none, and its episodes are the
+  fixture's. After `test_episode_compiles_once_per_batch_size`, which releases them."""
+  results, _ = evaluation
+  world = runner.suite_world(eval_config, 'near')
+  episodes.release(world)
+  params = planners.dummy_params(eval_config)
+  physics, act = episodes.physics(world), episodes.act_fn(world, eval_config)
+  sizes = lambda: (physics['begin']._cache_size(), physics['advance']._cache_size(),
+                   act._cache_size())
+  assert sizes() == (0, 0, 0)
+  seconds = runner.compile_episodes(eval_config, params, ('near', 'far'), ('greedy', 'blob'), 1)
+  assert seconds > 0 and sizes() == (1, 1, 1)
+  again = runner.evaluate(eval_config, params, None, ('near', 'far'), ('greedy', 'blob'), 1,
+                          verbose=False, release=False)
+  assert sizes() == (1, 1, 1)
+  for suite in ('near', 'far'):
+    for planner in ('greedy', 'blob'):
+      assert again[suite][planner]['episodes'] == results[suite][planner]['episodes']
+  assert not runner.compiles_early(eval_config)   # 'auto' on a CPU.
+  config = eval_config.copy_and_resolve_references()
+  config.eval.compile_early = 'sometimes'
+  with pytest.raises(ValueError, match="eval.compile_early='sometimes'"):
+    runner.validate(config, ('near',), ('greedy',))

@@ -208,6 +208,10 @@ def eval_config() -> ml_collections.ConfigDict:
       # costs about the same for 30 episodes as for 1,000; not on a CPU, where a batch
       # costs its size and the merged one runs as long as its longest suite).
       batch_suites='auto',
+      # The pipeline compiles the evaluation's programs in a thread while it trains:
+      # 'auto' (on an accelerator, where the training leaves the host's cores idle; on a
+      # CPU the compiling would take them), 'always' or 'never'.
+      compile_early='auto',
       seed=0,
       success_distance=0.03,        # m: an episode succeeds if the object ends this close.
       oracle_stop=0.01,             # m: the oracle and blob planners stop this close.

@@ -128,6 +128,7 @@ def validate(config, suites: Sequence[str], planners: Sequence[str]) -> None:
     raise ValueError(f'eval.max_pokes={config.eval.max_pokes} must be positive')
   symmetry.check(config.eval.get('symmetry', 'none'), config, 'eval.symmetry')
   batches_suites(config)   # Raises on an unknown value.
+  compiles_early(config)
   impl = config.eval.get('mjx_impl', 'jax')
   if impl not in ('auto',) + mjx_impl.IMPLS:
     raise ValueError(f"eval.mjx_impl={impl!r}: choose 'auto', 'jax' or 'warp'")
@@ -167,6 +168,71 @@ def _by_budget(work: Sequence[tuple], together: bool = True) -> list[list[tuple]
   for item in work:
     groups.setdefault(int(np.max(np.asarray(item[2].budget))), []).append(item)
   return list(groups.values())
+
+
+def _world_jobs(parts: dict) -> dict:
+  """{id(world): (world, [(suite, part, tasks)])} of `pool_tasks`' parts of each suite.
+  Each world's work (every suite and planner that runs in it) is done together, and
+  `evaluate` releases its compiled programs before the next world's: an MJX episode
+  program maps thousands of code sections, and a process may hold about 65K
+  (vm.max_map_count)."""
+  jobs: dict = {}
+  for suite, suite_parts in parts.items():
+    for i, (world, tasks) in enumerate(suite_parts):
+      jobs.setdefault(id(world), (world, []))[1].append((suite, i, tasks))
+  return jobs
+
+
+def _batches(config, work: Sequence[tuple]):
+  """(group, counts, tasks, keys) of each batch of a world's `work`: a suite, or the
+  suites of one poke budget (`batches_suites`), whose every physics step is one program
+  call; each suite's episodes keep their own planner keys."""
+  for group in _by_budget(work, batches_suites(config)):
+    counts = [int(tasks.target.shape[0]) for _, _, tasks in group]
+    tasks = _concat([t for _, _, t in group], jnp.concatenate)
+    keys = jnp.concatenate([episodes.episode_keys(config.eval.seed, n) for n in counts])
+    yield group, counts, tasks, keys
+
+
+def compile_episodes(config: ml_collections.ConfigDict, params,
+                     suites: Sequence[str] | None = None,
+                     planners: Sequence[str] | None = None,
+                     num_episodes: int | None = None) -> float:
+  """Compiles, and keeps in this process, the closed-loop programs that `evaluate` with
+  the same arguments runs (each pool's world, tasks and batches: `episodes.compile_programs`),
+  so that its episodes start at once; returns the seconds it took. `params` need only
+  have the trained parameters' structure (`planners.dummy_params`). The pipeline runs it
+  in a thread while it trains, where the compiling would otherwise wait for the training
+  (`eval.compile_early`)."""
+  tic = time.perf_counter()
+  ev = config.eval
+  suites = names(ev.suites if suites is None else suites)
+  planners = names(ev.planners if planners is None else planners)
+  validate(config, suites, planners)
+  num = ev.num_episodes if num_episodes is None else num_episodes
+  jobs = _world_jobs({suite: pool_tasks(config, suite, num) for suite in suites})
+
+  def compile_world(job):
+    world, work = job
+    for _, _, tasks, keys in _batches(config, work):
+      episodes.compile_programs(world, planners, config, params, tasks, keys)
+
+  with futures.ThreadPoolExecutor(_threads(len(jobs))) as threads:
+    list(threads.map(compile_world, jobs.values()))
+  return time.perf_counter() - tic
+
+
+COMPILE_EARLY = ('auto', 'always', 'never')
+
+
+def compiles_early(config) -> bool:
+  """Whether the pipeline compiles the evaluation's programs while it trains
+  (`eval.compile_early`; 'auto': on an accelerator, where the training leaves the host's
+  cores idle; on a CPU the compiling would take the training's cores)."""
+  value = config.eval.get('compile_early', 'auto')
+  if value not in COMPILE_EARLY:
+    raise ValueError(f"eval.compile_early={value!r}: choose 'auto', 'always' or 'never'")
+  return value == 'always' or (value == 'auto' and jax.default_backend() != 'cpu')
 
 
 def evaluate(config: ml_collections.ConfigDict, params, out_dir: str | pathlib.Path | None,
@@ -217,26 +283,13 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
   tic = time.perf_counter()
   parts = {suite: pool_tasks(config, suite, num) for suite in suites}
   seconds['tasks'] = time.perf_counter() - tic
-  # Each world's work (every suite and planner that runs in it) is done together, and its
-  # compiled programs are released before the next world's: an MJX episode program maps
-  # thousands of code sections, and a process may hold about 65K (vm.max_map_count).
-  jobs: dict = {}
-  for suite, suite_parts in parts.items():
-    for i, (world, tasks) in enumerate(suite_parts):
-      jobs.setdefault(id(world), (world, []))[1].append((suite, i, tasks))
-
-  together = batches_suites(config)
+  jobs = _world_jobs(parts)
 
   def run_world(job):
     world, work = job
     try:
       out = {}
-      for group in _by_budget(work, together):
-        # One batch (a suite, or the suites of one poke budget): each step's physics is
-        # one program call for all of it; each suite's episodes keep their own keys.
-        counts = [int(tasks.target.shape[0]) for _, _, tasks in group]
-        tasks = _concat([t for _, _, t in group], jnp.concatenate)
-        keys = jnp.concatenate([episodes.episode_keys(ev.seed, n) for n in counts])
+      for group, counts, tasks, keys in _batches(config, work):
         for planner in planners:
           sets = models.items() if planners_lib.uses_model(planner) else [(None, first)]
           for name, params in sets:

@@ -103,6 +103,26 @@ def release(world: world_lib.PokeWorld) -> None:
   blob.release(world)
 
 
+def compile_programs(world: world_lib.PokeWorld, names, config, params,
+                     tasks: tasks_lib.Task, keys: jax.Array) -> None:
+  """Compiles the programs that `run` of planners `names` on this batch (`keys` [B] as
+  `run` takes them) calls, by running `begin`, one `act` (one program for every jittable
+  planner) and one `advance`, results dropped: a later `run` in this process finds them
+  compiled, as long as `release(world)` has not dropped them."""
+  fns = physics(world)
+  states, first = fns['begin'](tasks)
+  b = tasks.target.shape[0]
+  action = jnp.zeros((b, 4), jnp.float32)
+  jittable = [n for n in names if n in planners_lib.JITTED]
+  if jittable:
+    keys = jax.vmap(lambda k: jax.random.split(k, config.eval.max_pokes))(keys)
+    missed = jnp.zeros((b, config.data.location_grid ** 2), bool)
+    action, _, _ = act_fn(world, config)(params, states, first['frame'], first['goal_rgb'],
+                                         tasks.target, first['goal_pos'], missed, keys[:, 0],
+                                         planner_index(jittable[0]))
+  jax.block_until_ready(fns['advance'](states, action, jnp.zeros(b, bool), tasks.target))
+
+
 def planner_index(name: str) -> jax.Array:
   """`which` for `act_fn` of planner `name`."""
   if name not in planners_lib.JITTED:
