@@ -289,7 +289,17 @@ class Collector:
   def episodes(self, episode_ids: np.ndarray,
                pad_to: int = 0) -> Iterator[dict[str, np.ndarray]]:
     """Runs episodes `episode_ids` [B] as one batch (at least `pad_to` worlds, so that
-    batches share one compiled shape); yields one example per (episode, step)."""
+    batches share one compiled shape); yields one example per (episode, step): the rows
+    of `steps`' columns."""
+    for columns in self.steps_of(episode_ids, pad_to):
+      for b in range(len(columns['episode_id'])):
+        yield {k: v[b] for k, v in columns.items()}
+
+  def steps_of(self, episode_ids: np.ndarray,
+               pad_to: int = 0) -> Iterator[dict[str, np.ndarray]]:
+    """`episodes`' examples step by step, as columns: for each step, every feature's
+    array over the batch's episodes [B, ...], in the order of `episode_ids` (the
+    dataset's writer takes them as they are, with no example made one by one)."""
     cfg = self.config
     real = len(episode_ids)
     # Padding with repeats of the last episode, dropped below, fills every device.
@@ -341,18 +351,19 @@ class Collector:
       rgb0, rgb1 = np.asarray(frame.rgb), np.asarray(after.rgb)
       no_poke = skip | (largest_shift(pos, pos2, mask) < tolerance)
       length_bin = np.where(no_poke, self.bins.no_poke, poke['length_bin'])
-      for b, episode in enumerate(episode_ids[:real]):
-        yield dict(
-            image_before=rgb0[b], image_after=rgb1[b],
-            location_bin=np.int32(poke['location_bin'][b]),
-            angle_bin=np.int32(poke['angle_bin'][b]),
-            length_bin=np.int32(length_bin[b]),
-            no_poke=bool(no_poke[b]),
-            executed=bool(~skip[b]),
-            poke=poke['action'][b].astype(np.float32),
-            poke_pixel=poke['pixel'][b].astype(np.float32),
-            object_pos_before=p0[b], object_pos_after=p1[b],
-            object_quat_before=q0[b], object_quat_after=q1[b],
-            object_id=ids[b], object_mask=present[b],
-            episode_id=np.int64(episode), step=np.int32(step), pool=np.int32(self.world.pool))
+      n = real
+      yield dict(
+          image_before=rgb0[:n], image_after=rgb1[:n],
+          location_bin=np.asarray(poke['location_bin'][:n], np.int32),
+          angle_bin=np.asarray(poke['angle_bin'][:n], np.int32),
+          length_bin=np.asarray(length_bin[:n], np.int32),
+          no_poke=np.asarray(no_poke[:n], bool),
+          executed=~np.asarray(skip[:n], bool),
+          poke=np.asarray(poke['action'][:n], np.float32),
+          poke_pixel=np.asarray(poke['pixel'][:n], np.float32),
+          object_pos_before=p0[:n], object_pos_after=p1[:n],
+          object_quat_before=q0[:n], object_quat_after=q1[:n],
+          object_id=ids[:n], object_mask=present[:n],
+          episode_id=np.asarray(episode_ids[:n], np.int64),
+          step=np.full(n, step, np.int32), pool=np.full(n, self.world.pool, np.int32))
       frame, pos, quat = after, pos2, quat2

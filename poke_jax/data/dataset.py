@@ -140,18 +140,20 @@ class Stats:
     self.writers = 0
     self.write_s = self.drain_s = 0.0
 
-  def add(self, ex):
-    self.no_poke += bool(ex['no_poke'])
-    if not ex['executed']:
-      return
-    m = ex['object_mask']
-    shift = np.linalg.norm(ex['object_pos_after'] - ex['object_pos_before'], axis=-1)[m]
-    dot = np.abs(np.sum(ex['object_quat_after'] * ex['object_quat_before'], -1))[m]
+  def add(self, columns: dict[str, np.ndarray]) -> None:
+    """Counts a batch of examples (`Collector.steps_of`' columns)."""
+    self.no_poke += int(np.sum(columns['no_poke']))
+    poked = np.asarray(columns['executed'], bool)
+    m = columns['object_mask'][poked]
+    shift = np.linalg.norm(columns['object_pos_after'][poked]
+                           - columns['object_pos_before'][poked], axis=-1)
+    dot = np.abs(np.sum(columns['object_quat_after'][poked]
+                        * columns['object_quat_before'][poked], -1))
     turn = 2 * np.arccos(np.clip(dot, 0, 1))
-    self.pokes += 1
-    self.moved += bool(np.any(shift > self.threshold))
-    self.translation += float(shift.max(initial=0.0))
-    self.rotation += float(turn.max(initial=0.0))
+    self.pokes += int(poked.sum())
+    self.moved += int(np.any((shift > self.threshold) & m, axis=1).sum())
+    self.translation += float(np.where(m, shift, 0.0).max(axis=1, initial=0.0).sum())
+    self.rotation += float(np.where(m, turn, 0.0).max(axis=1, initial=0.0).sum())
 
   def wall_split(self, seconds: float, total: int, compiled: timing.CompileTime) -> str:
     """Where the wall time went: the simulation (in its thread, with JAX's compilation
@@ -211,27 +213,44 @@ def shard_sizes(config, num_examples: int) -> list[int]:
   return [len(part) for part in np.array_split(np.arange(num_examples), shards)]
 
 
+def num_rows(columns: dict[str, np.ndarray]) -> int:
+  return len(next(iter(columns.values())))
+
+
 class _SplitStreams:
-  """The examples of every split from one stream of (split, key, example), split by
-  split: `take(split, n)` yields the next n of `split`, keeping the other splits'
-  examples that come before them until their own `take`."""
+  """The examples of every split from one stream of (split, columns), split by split:
+  `take(split, n)` gives the next n of `split` as columns, keeping the other splits'
+  columns that come before them until their own `take`."""
 
   def __init__(self, stream):
     self._stream = stream
     self._waiting = collections.defaultdict(collections.deque)
 
-  def take(self, split: str, n: int):
-    waiting = self._waiting[split]
-    for _ in range(n):
+  def take(self, split: str, n: int) -> dict[str, np.ndarray]:
+    waiting, parts, have = self._waiting[split], [], 0
+    while have < n:
       while not waiting:
-        name, key, ex = next(self._stream)   # StopIteration here would be a lost example.
-        self._waiting[name].append((key, ex))
-      yield waiting.popleft()
+        item = next(self._stream, None)
+        if item is None:
+          raise RuntimeError(f'the simulation ended {n - have} pairs short of a {split} shard')
+        self._waiting[item[0]].append(item[1])
+      columns = waiting.popleft()
+      rows = num_rows(columns)
+      if have + rows > n:   # The rest waits for the next shard.
+        cut = n - have
+        waiting.appendleft({k: v[cut:] for k, v in columns.items()})
+        columns, rows = {k: v[:cut] for k, v in columns.items()}, cut
+      parts.append(columns)
+      have += rows
+    if len(parts) == 1:
+      return parts[0]
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
   def finish(self) -> None:
     """Ends the stream once every shard is written: runs the simulation to its end (its
     last statistics, its thread joined) and checks that no pair was left out."""
-    left = sum(len(w) for w in self._waiting.values()) + sum(1 for _ in self._stream)
+    left = sum(num_rows(c) for w in self._waiting.values() for c in w)
+    left += sum(num_rows(c) for _, c in self._stream)
     if left:
       raise RuntimeError(f'{left} simulated pairs fell in no shard')
 
@@ -306,7 +325,7 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
         sizes[name] = shard_sizes(cfg, len(ids) * per_episode)
         for index, n in enumerate(sizes[name]):
           path = templates[name].sharded_filepath(shard_index=index, num_shards=len(sizes[name]))
-          writer.submit(path, [ex for _, ex in streams.take(name, n)])
+          writer.submit(path, streams.take(name, n))
       streams.finish()
       tic = time.perf_counter()
       lengths, num_bytes = writer.finish()
@@ -325,9 +344,9 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
     self.info.set_splits(tfds.core.SplitDict(infos))
 
   def _simulate(self, splits):
-    """(split, key, example) of every split's examples, in a fixed order. The batches are
-    simulated and rendered in a background thread one batch ahead of the writer, which
-    serializes and writes the last one meanwhile (`prefetch.Background`)."""
+    """(split, columns) of every split's examples, in a fixed order: each simulated step's
+    columns, cut by split. The batches are simulated and rendered in a background thread
+    one batch ahead of the writing (`prefetch.Background`)."""
     split_of = {int(e): name for name, ids in splits.items() for e in ids}
     batches = prefetch.Background(self._simulated_batches(np.fromiter(split_of, np.int64)))
     try:
@@ -337,15 +356,18 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
         self.stats.wait_s += time.perf_counter() - tic
         if batch is None:
           break
-        for ex in batch:
-          yield split_of[int(ex['episode_id'])], f'{ex["episode_id"]}_{ex["step"]}', ex
+        for columns in batch:
+          names = np.array([split_of[int(e)] for e in columns['episode_id']])
+          for name in dict.fromkeys(names.tolist()):   # In their order in the batch.
+            rows = names == name
+            yield name, (columns if rows.all() else {k: v[rows] for k, v in columns.items()})
     finally:
       batches.close()
 
   def _simulated_batches(self, episode_ids: np.ndarray):
-    """The examples of `episode_ids`, a list per batch, each batch of one object pool and
-    of one size per pool (so each jitted function compiles once per pool), the pools in
-    turn: every stretch of a split holds all pools alike."""
+    """The examples of `episode_ids`, a list of each step's columns per batch, each batch
+    of one object pool and of one size per pool (so each jitted function compiles once
+    per pool), the pools in turn: every stretch of a split holds all pools alike."""
     cfg = self._poke_config
     pools = world_lib.num_pools(cfg.sim)
     episode_ids = np.sort(episode_ids)
@@ -362,11 +384,11 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
       tic = time.perf_counter()
       if pool not in self._collectors:
         self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
-      batch = list(self._collectors[pool].episodes(ids, pad_to=size))
+      batch = list(self._collectors[pool].steps_of(ids, pad_to=size))
       self.stats.simulate_s += time.perf_counter() - tic
-      for ex in batch:
-        self.stats.add(ex)
-      bar.update(len(batch))
+      for columns in batch:
+        self.stats.add(columns)
+      bar.update(sum(num_rows(c) for c in batch))
       yield batch
     self.stats.diverged = sum(c.diverged for c in self._collectors.values())
     bar.close()

@@ -1,7 +1,7 @@
 """A split's array_record shards, encoded, serialized and compressed in worker processes.
 
   writer = shards.Writer(features, 'group_size:1,zstd:1', processes=8)
-  writer.submit(path, examples)      # a shard's examples, in order; returns at once
+  writer.submit(path, columns)       # a shard's examples as one array per feature
   lengths, sizes = writer.finish()   # every shard written (in submission order)
   writer.close()                     # the processes stopped
 
@@ -9,7 +9,7 @@ Per pair, TFDS's feature encoding and its example serialization are Python (abou
 on one core) and array_record's compression costs as much again at 227 x 227. In the
 simulating process that work is the dataset's bottleneck at GPU synthesis rates, and it
 holds the GIL that the simulation thread needs between its programs. With `processes`
-> 0 each shard goes, as one array per feature (`stack`), to a pool of spawned processes
+> 0 each shard goes, as one array per feature, to a pool of spawned processes
 that write shards side by side; with 0 the caller's thread writes each shard as it comes.
 Either way a shard holds what TFDS's own shard writer (`ShardWriter`, with the builder's
 `CompressedExampleWriter`) would write: the same features' `encode_example`, the same
@@ -31,7 +31,7 @@ import os
 import re
 import threading
 import time
-from typing import Callable, Sequence
+from typing import Callable
 
 import numpy as np
 from array_record.python import array_record_module
@@ -72,16 +72,11 @@ class CompressedExampleWriter(writer_lib.ExampleWriter):
     return None   # array_record shards need no record positions (as TFDS's own writer).
 
 
-def stack(examples: Sequence[dict]) -> dict[str, np.ndarray]:
-  """A shard's examples (dicts of one pair's arrays) as one array per feature: one
-  buffer each to send to a process, where a list of dicts pickles array by array."""
-  return {k: np.stack([np.asarray(ex[k]) for ex in examples]) for k in examples[0]}
-
-
 def write_shard(path: str, columns: dict[str, np.ndarray], features, compression: str
                 ) -> tuple[int, int, float]:
-  """Writes the examples `columns` (`stack`'s) to the shard `path`, as TFDS's
-  `ShardWriter` does; returns (examples, bytes on disk, seconds)."""
+  """Writes the examples `columns` (each feature's array over the examples [N, ...]) to
+  the shard `path`, row by row, as TFDS's `ShardWriter` writes examples; returns
+  (examples, bytes on disk, seconds)."""
   tic = time.perf_counter()
   serializer = example_serializer.ExampleSerializer(features.get_serialized_info())
   num = len(next(iter(columns.values())))
@@ -155,13 +150,13 @@ class Writer:
       self.busy_s += result[2]
     self._on_written(result[0])
 
-  def submit(self, path, examples: Sequence[dict]) -> None:
-    """Writes (or queues) the shard `path` of `examples`; blocks while the queue is full."""
+  def submit(self, path, columns: dict[str, np.ndarray]) -> None:
+    """Writes (or queues) the shard `path` of the examples `columns` (each feature's
+    array over them, in order); blocks while the queue is full."""
     with _broken_pool_explained():
-      self._submit(path, examples)
+      self._submit(path, columns)
 
-  def _submit(self, path, examples: Sequence[dict]) -> None:
-    columns = stack(examples)
+  def _submit(self, path, columns: dict[str, np.ndarray]) -> None:
     if self._pool is None:
       result = write_shard(os.fspath(path), columns, self._features, self._compression)
       self._record(result)

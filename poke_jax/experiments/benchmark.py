@@ -112,7 +112,10 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
 
 def benchmark_write(config, size: int, pairs: int) -> dict:
   """Times `PokeDataset.download_and_prepare` on `pairs` canned pairs (all splits) of
-  `size` x `size` images: TFDS's serialization and array_record writes."""
+  `size` x `size` images: TFDS's encoding and serialization and array_record's writes,
+  in `data.writers` processes. Each pair's images are copies of two of 64 random ones,
+  each in memory of its own, as a dataset's pairs are (one image written over and over
+  stays in the CPU's caches)."""
   import tempfile  # pylint: disable=g-import-not-at-top
   from poke_jax.data import dataset  # pylint: disable=g-import-not-at-top
   config = config.copy_and_resolve_references()
@@ -121,22 +124,25 @@ def benchmark_write(config, size: int, pairs: int) -> dict:
     config.data.num_pokes = pairs
   k, per_episode = config.sim.num_objects, config.data.pokes_per_episode
   rng = np.random.default_rng(0)
-  image = rng.integers(0, 256, (size, size, 3), dtype=np.uint8)
+  images = rng.integers(0, 256, (64, size, size, 3), dtype=np.uint8)
   f32 = lambda *shape: rng.standard_normal(shape).astype(np.float32)
 
   def canned(splits):
-    """Stands in for `PokeDataset._simulate`: every pair the same but for its keys."""
+    """Stands in for `PokeDataset._simulate`: each step's columns of a split."""
     for split, ids in splits.items():
-      for episode in ids:
-        for step in range(per_episode):
-          yield split, f'{episode}_{step}', dict(
-              image_before=image, image_after=image, location_bin=np.int32(7),
-              angle_bin=np.int32(3), length_bin=np.int32(2), no_poke=False, executed=True,
-              poke=f32(4), poke_pixel=f32(2), object_pos_before=f32(k, 3),
-              object_pos_after=f32(k, 3), object_quat_before=f32(k, 4),
-              object_quat_after=f32(k, 4), object_id=np.arange(k, dtype=np.int32),
-              object_mask=np.ones(k, bool), episode_id=np.int64(episode),
-              step=np.int32(step), pool=np.int32(0))
+      n = len(ids)
+      for step in range(per_episode):
+        pick = lambda offset: images[(np.arange(n) + offset) % len(images)]   # A copy.
+        yield split, dict(
+            image_before=pick(step), image_after=pick(step + 1),
+            location_bin=np.full(n, 7, np.int32), angle_bin=np.full(n, 3, np.int32),
+            length_bin=np.full(n, 2, np.int32), no_poke=np.zeros(n, bool),
+            executed=np.ones(n, bool), poke=f32(n, 4), poke_pixel=f32(n, 2),
+            object_pos_before=f32(n, k, 3), object_pos_after=f32(n, k, 3),
+            object_quat_before=f32(n, k, 4), object_quat_after=f32(n, k, 4),
+            object_id=np.tile(np.arange(k, dtype=np.int32), (n, 1)),
+            object_mask=np.ones((n, k), bool), episode_id=np.asarray(ids, np.int64),
+            step=np.full(n, step, np.int32), pool=np.zeros(n, np.int32))
 
   with tempfile.TemporaryDirectory() as data_dir:
     builder = dataset.builder(config, data_dir)
