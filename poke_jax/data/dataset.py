@@ -357,10 +357,16 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
         if batch is None:
           break
         for columns in batch:
-          names = np.array([split_of[int(e)] for e in columns['episode_id']])
-          for name in dict.fromkeys(names.tolist()):   # In their order in the batch.
-            rows = names == name
-            yield name, (columns if rows.all() else {k: v[rows] for k, v in columns.items()})
+          # Each run of rows of one split, in order, as views: a batch's episodes are
+          # sorted and a split's are consecutive, so a batch holds a run or two.
+          names = [split_of[e] for e in columns['episode_id'].tolist()]
+          start = 0
+          for end in range(1, len(names) + 1):
+            if end == len(names) or names[end] != names[start]:
+              whole = start == 0 and end == len(names)
+              yield names[start], (columns if whole else
+                                   {k: v[start:end] for k, v in columns.items()})
+              start = end
     finally:
       batches.close()
 
