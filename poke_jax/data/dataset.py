@@ -306,7 +306,7 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
     every split (`_simulate`): train's shards are written as the pairs come, the held-out
     splits' pairs, made beside them, held until their own shards. TFDS's
     `ShardBasedBuilder` would write the shards one after another in this thread; here
-    `shards.Writer` writes them, TFDS's bytes, in `data.writers` processes."""
+    `shards.Writer` writes them, the same records, in `data.writers` processes."""
     del dl_manager, download_config
     cfg = self._poke_config
     per_episode = cfg.data.pokes_per_episode

@@ -5,10 +5,11 @@
   lengths, sizes = writer.finish()   # every shard written (in submission order)
   writer.close()                     # the processes stopped
 
-Per pair, TFDS's feature encoding and its example serialization are Python (about 0.25 ms
-on one core) and array_record's compression costs as much again at 227 x 227. In the
-simulating process that work is the dataset's bottleneck at GPU synthesis rates, and it
-holds the GIL that the simulation thread needs between its programs. With `processes`
+TFDS's feature encoding and example serialization are Python, and with array_record's
+compression one core writes 3,765 pairs/s at 64 x 64 and 832 at 227 x 227
+(experiments/results/benchmark_write_cpu.txt). In the simulating process that work is
+the dataset's bottleneck at GPU synthesis rates, and it holds the GIL that the
+simulation thread needs between its programs. With `processes`
 > 0 each shard goes, as one array per feature, to a pool of spawned processes
 that write shards side by side; with 0 the caller's thread writes each shard as it comes.
 Either way a shard holds what TFDS's own shard writer (`ShardWriter`, with the builder's
