@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import collections
 import errno
-import functools
+import itertools
 import json
 import math
 import os
@@ -209,12 +209,8 @@ def shard_sizes(config, num_examples: int) -> list[int]:
   with about `SHARD_BYTES` of image bytes at most (two images a pair)."""
   pair_bytes = 2 * 3 * config.render.height * config.render.width
   per_shard = max(1, SHARD_BYTES // pair_bytes)
-  shards = max(1, math.ceil(num_examples / per_shard))
-  return [len(part) for part in np.array_split(np.arange(num_examples), shards)]
-
-
-def num_rows(columns: dict[str, np.ndarray]) -> int:
-  return len(next(iter(columns.values())))
+  count = max(1, math.ceil(num_examples / per_shard))
+  return [len(part) for part in np.array_split(np.arange(num_examples), count)]
 
 
 class _SplitStreams:
@@ -235,7 +231,7 @@ class _SplitStreams:
           raise RuntimeError(f'the simulation ended {n - have} pairs short of a {split} shard')
         self._waiting[item[0]].append(item[1])
       columns = waiting.popleft()
-      rows = num_rows(columns)
+      rows = shards.num_rows(columns)
       if have + rows > n:   # The rest waits for the next shard.
         cut = n - have
         waiting.appendleft({k: v[cut:] for k, v in columns.items()})
@@ -249,8 +245,8 @@ class _SplitStreams:
   def finish(self) -> None:
     """Ends the stream once every shard is written: runs the simulation to its end (its
     last statistics, its thread joined) and checks that no pair was left out."""
-    left = sum(num_rows(c) for w in self._waiting.values() for c in w)
-    left += sum(num_rows(c) for _, c in self._stream)
+    left = sum(shards.num_rows(c) for w in self._waiting.values() for c in w)
+    left += sum(shards.num_rows(c) for _, c in self._stream)
     if left:
       raise RuntimeError(f'{left} simulated pairs fell in no shard')
 
@@ -361,12 +357,11 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
           # sorted and a split's are consecutive, so a batch holds a run or two.
           names = [split_of[e] for e in columns['episode_id'].tolist()]
           start = 0
-          for end in range(1, len(names) + 1):
-            if end == len(names) or names[end] != names[start]:
-              whole = start == 0 and end == len(names)
-              yield names[start], (columns if whole else
-                                   {k: v[start:end] for k, v in columns.items()})
-              start = end
+          for name, run in itertools.groupby(names):
+            end = start + len(list(run))
+            yield name, (columns if end - start == len(names) else
+                         {k: v[start:end] for k, v in columns.items()})
+            start = end
     finally:
       batches.close()
 
@@ -394,7 +389,7 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
       self.stats.simulate_s += time.perf_counter() - tic
       for columns in batch:
         self.stats.add(columns)
-      bar.update(sum(num_rows(c) for c in batch))
+      bar.update(sum(shards.num_rows(c) for c in batch))
       yield batch
     self.stats.diverged = sum(c.diverged for c in self._collectors.values())
     bar.close()

@@ -73,6 +73,11 @@ class CompressedExampleWriter(writer_lib.ExampleWriter):
     return None   # array_record shards need no record positions (as TFDS's own writer).
 
 
+def num_rows(columns: dict[str, np.ndarray]) -> int:
+  """The examples in `columns` (each feature's array over them)."""
+  return len(next(iter(columns.values())))
+
+
 def write_shard(path: str, columns: dict[str, np.ndarray], features, compression: str
                 ) -> tuple[int, int, float]:
   """Writes the examples `columns` (each feature's array over the examples [N, ...]) to
@@ -80,7 +85,7 @@ def write_shard(path: str, columns: dict[str, np.ndarray], features, compression
   (examples, bytes on disk, seconds)."""
   tic = time.perf_counter()
   serializer = example_serializer.ExampleSerializer(features.get_serialized_info())
-  num = len(next(iter(columns.values())))
+  num = num_rows(columns)
   serialized = ((None, serializer.serialize_example(features.encode_example(
       {k: v[i] for k, v in columns.items()}))) for i in range(num))
   CompressedExampleWriter(compression).write(path, serialized)

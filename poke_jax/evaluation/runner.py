@@ -194,6 +194,16 @@ def _batches(config, work: Sequence[tuple]):
     yield group, counts, tasks, keys
 
 
+def _requested(config, suites, planners, num_episodes) -> tuple:
+  """(suites, planners, episodes a suite) of a call, the config's `eval` where None,
+  checked (`validate`)."""
+  ev = config.eval
+  suites = names(ev.suites if suites is None else suites)
+  planners = names(ev.planners if planners is None else planners)
+  validate(config, suites, planners)
+  return suites, planners, ev.num_episodes if num_episodes is None else num_episodes
+
+
 def compile_episodes(config: ml_collections.ConfigDict, params,
                      suites: Sequence[str] | None = None,
                      planners: Sequence[str] | None = None,
@@ -205,11 +215,7 @@ def compile_episodes(config: ml_collections.ConfigDict, params,
   in a thread while it trains, where the compiling would otherwise wait for the training
   (`eval.compile_early`)."""
   tic = time.perf_counter()
-  ev = config.eval
-  suites = names(ev.suites if suites is None else suites)
-  planners = names(ev.planners if planners is None else planners)
-  validate(config, suites, planners)
-  num = ev.num_episodes if num_episodes is None else num_episodes
+  suites, planners, num = _requested(config, suites, planners, num_episodes)
   jobs = _world_jobs({suite: pool_tasks(config, suite, num) for suite in suites})
 
   def compile_world(job):
@@ -269,10 +275,7 @@ def evaluate_models(config: ml_collections.ConfigDict, models: dict, out_dir,
   if not models:
     raise ValueError('evaluate_models needs at least one parameter set')
   ev = config.eval
-  suites = names(ev.suites if suites is None else suites)
-  planners = names(ev.planners if planners is None else planners)
-  num = ev.num_episodes if num_episodes is None else num_episodes
-  validate(config, suites, planners)
+  suites, planners, num = _requested(config, suites, planners, num_episodes)
   first = next(iter(models.values()))
   labels = [label(p, name) for p in planners
             for name in (models if planners_lib.uses_model(p) else [None])]
