@@ -290,6 +290,10 @@ def test_writer_processes():
   config.data.writers = -2
   with pytest.raises(ValueError, match='data.writers=-2'):
     dataset.validate(config)
+  config.data.writers = 0
+  config.data.concurrent_pools = -1
+  with pytest.raises(ValueError, match='data.concurrent_pools=-1'):
+    dataset.validate(config)
 
 
 def test_different_config_is_refused(tiny_dataset):
@@ -381,17 +385,19 @@ def test_show_data_without_dataset(tmp_path):
 
 
 def test_shards_hold_the_pairs_in_the_order_they_are_made(tmp_path, monkeypatch):
-  """Two object pools in batches of 4 episodes: the pools take turns batch by batch, each
-  split's pairs are stored in that order over the shards `shard_sizes` gives, and nothing
-  imports TensorFlow."""
+  """Two object pools in batches of 4 episodes, simulated side by side: the pools take turns
+  batch by batch, each split's pairs are stored in that order over the shards
+  `shard_sizes` gives, and nothing imports TensorFlow."""
   config = default.get_config('tiny')
   with config.unlocked():
     config.data.backend = 'mujoco'
     config.data.batch_size = 4
     config.sim.pool_size = 2          # cube, block | can, hammer
+  assert dataset.concurrent_pools(config) == 1   # The default on a CPU: one at a time.
+  config.data.concurrent_pools = 2
   pair_bytes = 2 * 3 * config.render.height * config.render.width
   monkeypatch.setattr(dataset, 'SHARD_BYTES', 5 * pair_bytes)   # 5 pairs a shard at most
-  dataset.generate(config, tmp_path)
+  assert '2 pools side by side' in dataset.generate(config, tmp_path)
   assert 'tensorflow' not in sys.modules
   splits, per_episode = dataset.episode_splits(config), config.data.pokes_per_episode
   made = []   # (episode, step) in the order they are made: pool 0's batch, pool 1's, ...,

@@ -83,6 +83,9 @@ def data_config() -> ml_collections.ConfigDict:
       # thread of the simulating process; -1: half the cores, at most 8, on machines of 8
       # cores or more, else 0). Not part of what the dataset is: the shards' bytes are the same.
       writers=-1,
+      # Object pools simulated side by side, each in a thread (0: all pools with MJX on an
+      # accelerator, else 1). Not part of what the dataset is: the same pairs, in order.
+      concurrent_pools=0,
       # 'No poke' (the 11th length bin) labels pairs in which no object moved
       # no_poke_distance (m) or more: eval.success_distance, so that a planner that stops
       # on it stops once the goal is reached within the evaluation's tolerance (half of it

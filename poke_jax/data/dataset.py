@@ -19,8 +19,10 @@ import math
 import os
 import pathlib
 import shutil
+import threading
 import time
 
+import jax
 import ml_collections
 import numpy as np
 import tensorflow_datasets as tfds
@@ -90,7 +92,8 @@ def features(config) -> tfds.features.FeaturesDict:
 def config_fingerprint(config) -> str:
   """The parts of the config that determine the dataset, as canonical JSON."""
   data = {k: v for k, v in config.data.to_dict().items()
-          if k not in ('batch_size', 'num_threads', 'compression', 'writers')}
+          if k not in ('batch_size', 'num_threads', 'compression', 'writers',
+                        'concurrent_pools')}
   data['backend'] = resolve_backend(config)
   # MJX's kernels matter only to the mjx backend (and differ in float rounding alone).
   data['mjx_impl'] = mjx_impl.resolve_impl(config.data.mjx_impl) if data['backend'] == 'mjx' else None
@@ -131,9 +134,10 @@ class Stats:
     self.pokes = self.moved = self.no_poke = 0
     self.diverged = 0   # Pokes undone because their physics diverged (`Collector.diverged`).
     self.translation = self.rotation = 0.0
-    # Seconds the background thread spent simulating and rendering batches (compilation
-    # included), and seconds the writing thread waited for it.
+    # Seconds during which batches were being simulated and rendered (compilation
+    # included), and seconds the writing thread waited for them.
     self.simulate_s = self.wait_s = 0.0
+    self.concurrent_pools = 1   # Object pools simulated side by side (`concurrent_pools`).
     # Writer processes (0: the writing thread serialized and wrote the shards itself),
     # the seconds they spent writing shards, summed, and the seconds from the
     # simulation's end to the last shard's.
@@ -162,7 +166,9 @@ class Stats:
     processes, the seconds they spent, summed). The two overlap, so they may add up to
     more."""
     rate = lambda s: f'{total / max(s, 1e-9):.1f} pairs/s'
-    head = (f'simulation {self.simulate_s:.1f} s ({rate(self.simulate_s)}), of which '
+    side = (f', {self.concurrent_pools} pools side by side' if self.concurrent_pools > 1
+            else '')
+    head = (f'simulation {self.simulate_s:.1f} s ({rate(self.simulate_s)}{side}), of which '
             f'{compiled.describe()}; ')
     if not self.writers:
       writing = max(seconds - self.wait_s, 0.0)
@@ -368,7 +374,11 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
   def _simulated_batches(self, episode_ids: np.ndarray):
     """The examples of `episode_ids`, a list of each step's columns per batch, each batch
     of one object pool and of one size per pool (so each jitted function compiles once
-    per pool), the pools in turn: every stretch of a split holds all pools alike."""
+    per pool), the pools in turn: every stretch of a split holds all pools alike.
+
+    With `data.concurrent_pools` k > 1, k pools simulate side by side, each pool's batches
+    in order in a thread of its own, at most one batch ahead of the writing; the batches
+    come in the same order and hold the same pairs as one pool at a time."""
     cfg = self._poke_config
     pools = world_lib.num_pools(cfg.sim)
     episode_ids = np.sort(episode_ids)
@@ -381,18 +391,55 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
         size = math.ceil(len(ids) / math.ceil(len(ids) / cfg.data.batch_size))
         work += [(turn, pool, ids[start:start + size], size)
                  for turn, start in enumerate(range(0, len(ids), size))]
-    for _, pool, ids, size in sorted(work, key=lambda w: w[:2]):
-      tic = time.perf_counter()
-      if pool not in self._collectors:
-        self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
-      batch = list(self._collectors[pool].steps_of(ids, pad_to=size))
-      self.stats.simulate_s += time.perf_counter() - tic
-      for columns in batch:
-        self.stats.add(columns)
-      bar.update(sum(shards.num_rows(c) for c in batch))
-      yield batch
+    work.sort(key=lambda w: w[:2])
+    together = min(concurrent_pools(cfg), len({w[1] for w in work}) or 1)
+    self.stats.concurrent_pools = together
+    spans, gate = [], threading.Semaphore(together)
+
+    def simulate(pool, ids, size):
+      with gate:
+        tic = time.perf_counter()
+        if pool not in self._collectors:
+          self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
+        batch = list(self._collectors[pool].steps_of(ids, pad_to=size))
+        spans.append((tic, time.perf_counter()))
+      return batch
+
+    def of_pool(pool):
+      for _, p, ids, size in work:
+        if p == pool:
+          yield simulate(p, ids, size)
+
+    ahead = ({pool: prefetch.Background(of_pool(pool)) for pool in sorted({w[1] for w in work})}
+             if together > 1 else {})
+    try:
+      for _, pool, ids, size in work:
+        batch = next(ahead[pool]) if ahead else simulate(pool, ids, size)
+        for columns in batch:
+          self.stats.add(columns)
+        bar.update(sum(shards.num_rows(c) for c in batch))
+        yield batch
+    finally:
+      for background in ahead.values():
+        background.close()
+      # Seconds during which some pool was simulating (its batches' spans, overlaps once).
+      self.stats.simulate_s = timing.union_seconds(spans)
     self.stats.diverged = sum(c.diverged for c in self._collectors.values())
     bar.close()
+
+
+def concurrent_pools(config) -> int:
+  """Object pools simulated side by side (`data.concurrent_pools`; 0: every pool with MJX
+  on an accelerator, where one pool's batch of a few thousand worlds leaves the device
+  idle between its small kernels and its host round trips, else one at a time)."""
+  k = config.data.get('concurrent_pools', 1)
+  if k < 0:
+    raise ValueError(f'data.concurrent_pools={k} must be 0 (auto) or a number of pools')
+  if k:
+    return k
+  if resolve_backend(config) == 'mjx' and jax.default_backend() != 'cpu':
+    return world_lib.num_pools(config.sim)
+  return 1
 
 
 def builder(config, data_dir: str | pathlib.Path) -> PokeDataset:
@@ -440,6 +487,7 @@ def validate(config) -> None:
     raise ValueError(f'data.batch_size={config.data.batch_size} must be positive')
   shard_options(config.data.get('compression', TFDS_COMPRESSION))
   shards.auto_processes(config.data.get('writers', -1))
+  concurrent_pools(config)
 
 
 def generate(config, data_dir: pathlib.Path) -> str:

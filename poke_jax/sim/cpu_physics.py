@@ -50,6 +50,9 @@ class CpuPhysics:
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
     self.num_threads = num_threads or os.cpu_count() or 1
     self._datas = [mujoco.MjData(m) for _ in range(self.num_threads)]
+    # A thread pool of this instance's own: rollouts of two instances (object pools
+    # simulated side by side) may run at once, which MuJoCo's one persistent pool refuses.
+    self._rollout = rollout.Rollout(nthread=self.num_threads if self.num_threads > 1 else 0)
     self._scratch = mujoco.MjData(m)
     self._nstate = mujoco.mj_stateSize(m, STATE_SPEC)
     self._ncontrol = mujoco.mj_stateSize(m, CONTROL_SPEC)
@@ -93,9 +96,9 @@ class CpuPhysics:
     steps = ctrl.shape[1]
     control = np.concatenate([ctrl, np.broadcast_to(xfrc.reshape(len(ctrl), 1, -1),
                                                     (len(ctrl), steps, xfrc[0].size))], -1)
-    states, _ = rollout.rollout(self.model, self._datas, self._full_state(qpos, qvel),
-                                np.ascontiguousarray(control), control_spec=CONTROL_SPEC,
-                                persistent_pool=True)
+    datas = self._datas if self.num_threads > 1 else self._datas[0]
+    states, _ = self._rollout.rollout(self.model, datas, self._full_state(qpos, qvel),
+                                      np.ascontiguousarray(control), control_spec=CONTROL_SPEC)
     return self._split_state(states)
 
   def _settle(self, qpos, qvel, mask):
