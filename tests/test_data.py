@@ -291,8 +291,11 @@ def test_writer_processes():
   with pytest.raises(ValueError, match='data.writers=-2'):
     dataset.validate(config)
   config.data.writers = 0
-  config.data.concurrent_pools = -1
-  with pytest.raises(ValueError, match='data.concurrent_pools=-1'):
+  config.data.concurrent_pools = 0
+  with pytest.raises(ValueError, match='data.concurrent_pools=0'):
+    dataset.validate(config)
+  config.data.backend, config.data.mjx_impl, config.data.concurrent_pools = 'mjx', 'warp', 2
+  with pytest.raises(ValueError, match="concurrent_pools=2 with MJX's Warp kernels"):
     dataset.validate(config)
 
 
@@ -393,7 +396,7 @@ def test_shards_hold_the_pairs_in_the_order_they_are_made(tmp_path, monkeypatch)
     config.data.backend = 'mujoco'
     config.data.batch_size = 4
     config.sim.pool_size = 2          # cube, block | can, hammer
-  assert dataset.concurrent_pools(config) == 1   # The default on a CPU: one at a time.
+  assert dataset.concurrent_pools(config) == 1   # The default: one at a time.
   config.data.concurrent_pools = 2
   pair_bytes = 2 * 3 * config.render.height * config.render.width
   monkeypatch.setattr(dataset, 'SHARD_BYTES', 5 * pair_bytes)   # 5 pairs a shard at most

@@ -22,7 +22,6 @@ import shutil
 import threading
 import time
 
-import jax
 import ml_collections
 import numpy as np
 import tensorflow_datasets as tfds
@@ -429,17 +428,18 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
 
 
 def concurrent_pools(config) -> int:
-  """Object pools simulated side by side (`data.concurrent_pools`; 0: every pool with MJX
-  on an accelerator, where one pool's batch of a few thousand worlds leaves the device
-  idle between its small kernels and its host round trips, else one at a time)."""
+  """Object pools simulated side by side (`data.concurrent_pools`, at least 1). Several at
+  once overlap one pool's physics on the host's cores with another's rendering on the
+  device (the C engine); MuJoCo Warp's kernels capture CUDA graphs on the device's one
+  stream, which two programs at once break, so MJX with them runs one pool at a time."""
   k = config.data.get('concurrent_pools', 1)
-  if k < 0:
-    raise ValueError(f'data.concurrent_pools={k} must be 0 (auto) or a number of pools')
-  if k:
-    return k
-  if resolve_backend(config) == 'mjx' and jax.default_backend() != 'cpu':
-    return world_lib.num_pools(config.sim)
-  return 1
+  if k < 1:
+    raise ValueError(f'data.concurrent_pools={k} must be at least 1')
+  if (k > 1 and resolve_backend(config) == 'mjx'
+      and mjx_impl.resolve_impl(config.data.mjx_impl) == 'warp'):
+    raise ValueError(f"data.concurrent_pools={k} with MJX's Warp kernels: they run one pool "
+                     f"at a time (set data.concurrent_pools=1 or data.mjx_impl=jax)")
+  return k
 
 
 def builder(config, data_dir: str | pathlib.Path) -> PokeDataset:
