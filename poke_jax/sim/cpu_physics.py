@@ -50,8 +50,8 @@ class CpuPhysics:
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
     self.num_threads = num_threads or os.cpu_count() or 1
     self._datas = [mujoco.MjData(m) for _ in range(self.num_threads)]
-    # A thread pool of this instance's own: rollouts of two instances (object pools
-    # simulated side by side) may run at once, which MuJoCo's one persistent pool refuses.
+    # A thread pool of this instance's own, so that rollouts of two instances (object pools
+    # simulated side by side) may run at once: on MuJoCo's one persistent pool they crash.
     self._rollout = rollout.Rollout(nthread=self.num_threads if self.num_threads > 1 else 0)
     self._scratch = mujoco.MjData(m)
     self._nstate = mujoco.mj_stateSize(m, STATE_SPEC)
