@@ -132,7 +132,9 @@ def test_a_run_whose_config_json_predates_fields_resumes_unchanged(tmp_path):
 
 
 def test_read_all_is_every_example_in_order(tiny_dataset):
-  """The whole split in arrays, as the examples read one by one, whatever the chunks."""
+  """The whole split in arrays, as TFDS decodes the examples one by one, whatever the
+  chunks; the records parsed without TFDS's decoding, and TFDS's way where a source has no
+  serialized records."""
   _, data_dir, _ = tiny_dataset
   source = dataset.load(data_dir)['train']
   features = input_pipeline.TRAIN_FEATURES + ('episode_id',)
@@ -142,6 +144,29 @@ def test_read_all_is_every_example_in_order(tiny_dataset):
     example = source[i]
     for k in features:
       np.testing.assert_array_equal(data[k][i], example[k], err_msg=f'{i}.{k}')
+      assert data[k].dtype == np.asarray(example[k]).dtype, k
+  # The records are parsed here, not decoded by TFDS: the parse alone gives the same rows.
+  parsed = {k: np.zeros_like(v) for k, v in data.items()}
+  input_pipeline._parse_into(   # pylint: disable=protected-access
+      parsed, source.data_source.__getitems__(list(range(len(source)))), 0)
+  for k in features:
+    np.testing.assert_array_equal(parsed[k], data[k], err_msg=k)
+
+  class Decoded:
+    """A source of decoded examples alone (no serialized records): read by TFDS's decoding."""
+
+    def __len__(self):
+      return len(source)
+
+    def __getitem__(self, i):
+      return source[i]
+
+    def __getitems__(self, indices):
+      return source.__getitems__(indices)
+
+  again = input_pipeline.read(Decoded(), [3, 0, 7], features)
+  for k in features:
+    np.testing.assert_array_equal(again[k], data[k][[3, 0, 7]], err_msg=k)
 
 
 def test_far_goals_are_later_scenes_of_the_same_episode(tiny_dataset):

@@ -18,6 +18,7 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
+from tensorflow_datasets.proto import tf_example_pb2
 
 from poke_jax import prefetch as prefetch_lib
 
@@ -74,9 +75,8 @@ GOAL_FEATURES = ('episode_id', 'step', 'length_bin')
 
 
 def read(source, indices, features=TRAIN_FEATURES) -> dict[str, np.ndarray]:
-  """Stacks `features` (the training features) of `indices` of a TFDS data source."""
-  examples = source.__getitems__(list(map(int, indices)))
-  return {k: np.stack([e[k] for e in examples]) for k in features}
+  """`features` (the training features) of `indices` of a TFDS data source, stacked."""
+  return _fill(source, list(map(int, indices)), features)
 
 
 def read_all(source, chunk: int = 1024, features=TRAIN_FEATURES) -> dict[str, np.ndarray]:
@@ -84,18 +84,71 @@ def read_all(source, chunk: int = 1024, features=TRAIN_FEATURES) -> dict[str, np
 
   Each feature's array is allocated once and filled in place, chunk by chunk: a 100K-pair
   split at 227 x 227 holds 31 GB of images, and stacking chunks and then concatenating
-  them copied each byte twice into fresh memory. Decoding TFDS's examples holds the GIL,
-  so threads do not help: on one H100's host (16 cores) 16 threads read 18,000 pairs at
-  227 x 227 in 16.8 to 18.1 s, one thread in 12.8 to 14.7 s, the stacking code in 15.5 to
-  17.4 s (experiments/results/benchmarks.md)."""
+  them copied each byte twice into fresh memory. The records are parsed here
+  (`_parse_into`), not decoded by TFDS example by example: TFDS's decoding holds the GIL
+  for most of a read (on one H100's host 16 threads read 18,000 pairs at 227 x 227 in 16.8
+  to 18.1 s, one thread in 12.8 to 14.7 s; experiments/results/benchmarks.md), and the
+  parsing leaves it mostly to array_record's reading threads
+  (experiments/results/read_all/fast_parse_cpu.txt)."""
   n = len(source)
-  first = source[0]
-  out = {k: np.empty((n,) + np.shape(first[k]), np.asarray(first[k]).dtype) for k in features}
+  out = None
   for start in range(0, n, chunk):
-    examples = source.__getitems__(list(range(start, min(start + chunk, n))))
+    out = _fill(source, list(range(start, min(start + chunk, n))), features, out, start, n)
+  return out
+
+
+def _serialized(source, indices: list[int]):
+  """(the serialized records of `indices`, the features that decode them) of a TFDS data
+  source or a `Head` of one; None for other sources."""
+  if isinstance(source, Head):
+    indices = [source._check(i) for i in indices]   # pylint: disable=protected-access
+    source = source.source
+  raw, info = getattr(source, 'data_source', None), getattr(source, 'dataset_info', None)
+  if raw is None or getattr(info, 'features', None) is None:
+    return None
+  return raw.__getitems__(indices), info.features
+
+
+def _parse_into(out: dict[str, np.ndarray], records, start: int) -> None:
+  """Rows start, start + 1, ... of `out`'s arrays from the serialized tf.train.Examples
+  `records`: a feature stored as bytes is the array's raw bytes, the others its values."""
+  for i, record in enumerate(records, start):
+    stored = tf_example_pb2.Example.FromString(record).features.feature
     for k, array in out.items():
-      for i, example in enumerate(examples, start):
-        array[i] = example[k]
+      f = stored[k]
+      kind = f.WhichOneof('kind')
+      if kind == 'bytes_list':
+        array[i] = np.frombuffer(f.bytes_list.value[0], array.dtype).reshape(array.shape[1:])
+      else:
+        array[i] = np.asarray(getattr(f, kind).value).reshape(array.shape[1:])
+
+
+def _fill(source, indices: list[int], features, out=None, start: int = 0,
+          size: int | None = None) -> dict[str, np.ndarray]:
+  """`features` of examples `indices` of `source` in rows start, start + 1, ... of `out`
+  (allocated for `size` rows, default len(indices), where None). Each call checks its first
+  record's parse against TFDS's decoding, and decodes with TFDS where they differ (a
+  feature stored otherwise) or the source gives no serialized records."""
+  got = _serialized(source, indices)
+  if got is not None:
+    records, decoder = got
+    reference = decoder.deserialize_example_np(records[0])
+  else:
+    records, reference = None, source[indices[0]]
+  if out is None:
+    out = {k: np.empty((size or len(indices),) + np.shape(reference[k]),
+                       np.asarray(reference[k]).dtype) for k in features}
+  if records is not None:
+    try:
+      _parse_into(out, records, start)
+      if all(np.array_equal(out[k][start], reference[k]) for k in out):
+        return out
+    except (KeyError, ValueError, TypeError):
+      pass
+  examples = source.__getitems__(indices)
+  for k, array in out.items():
+    for i, example in enumerate(examples, start):
+      array[i] = example[k]
   return out
 
 
