@@ -131,7 +131,7 @@ def test_a_run_whose_config_json_predates_fields_resumes_unchanged(tmp_path):
     trainer._config_changes(config, tmp_path)   # pylint: disable=protected-access
 
 
-def test_read_all_is_every_example_in_order(tiny_dataset):
+def test_read_all_is_every_example_in_order(tiny_dataset, monkeypatch):
   """The whole split in arrays, as TFDS decodes the examples one by one, whatever the
   chunks; the records parsed without TFDS's decoding, and TFDS's way where a source has no
   serialized records."""
@@ -167,6 +167,31 @@ def test_read_all_is_every_example_in_order(tiny_dataset):
   again = input_pipeline.read(Decoded(), [3, 0, 7], features)
   for k in features:
     np.testing.assert_array_equal(again[k], data[k][[3, 0, 7]], err_msg=k)
+
+  # The parse serves the reads: TFDS decodes no example of them, but each call's first
+  # record for the check (`deserialize_example_np`, counted apart).
+  decodes, decode_all = [], type(source).__getitems__
+  monkeypatch.setattr(type(source), '__getitems__',
+                      lambda self, indices: decodes.append(indices) or decode_all(self, indices))
+  fast = input_pipeline.read(source, [4, 1, 6], features)
+  assert not decodes
+  monkeypatch.undo()
+  # A parse that disagrees with TFDS's decoding of the first record: TFDS decodes them all.
+  real_parse = input_pipeline._parse_into   # pylint: disable=protected-access
+
+  def wrong(out, records, start):
+    real_parse(out, records, start)
+    out['angle_bin'][start] += 1
+
+  monkeypatch.setattr(input_pipeline, '_parse_into', wrong)
+  monkeypatch.setattr(type(source), '__getitems__',
+                      lambda self, indices: decodes.append(indices) or decode_all(self, indices))
+  for got in (fast, input_pipeline.read(source, [4, 1, 6], features)):
+    for k in features:
+      np.testing.assert_array_equal(got[k], data[k][[4, 1, 6]], err_msg=k)
+  assert decodes == [[4, 1, 6]]
+  with pytest.raises(ValueError, match='index list is empty'):
+    input_pipeline.read(source, [], features)
 
 
 def test_far_goals_are_later_scenes_of_the_same_episode(tiny_dataset):

@@ -84,10 +84,9 @@ def data_config() -> ml_collections.ConfigDict:
       # cores or more, else 0). Not part of what the dataset is: the shards' bytes are the same.
       writers=-1,
       # Object pools simulated side by side, each in a thread: the same pairs, in the same
-      # order. With the C engine on one H100's host, 4 pools simulate 10K pairs at 227 x 227
-      # in 14.6 s against 20.4 s one at a time, but the wall time barely moves (the last
-      # shards follow; experiments/results/generate_pipeline_h100.md). Not with MJX's
-      # Warp kernels.
+      # order. With the C engine on a 16-core host it shortens the simulation, not the wall
+      # time, which the writing of the last shards bounds
+      # (experiments/results/generate_pipeline_h100.md). Not with MJX's Warp kernels.
       concurrent_pools=1,
       # 'No poke' (the 11th length bin) labels pairs in which no object moved
       # no_poke_distance (m) or more: eval.success_distance, so that a planner that stops

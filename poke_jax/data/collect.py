@@ -51,14 +51,10 @@ BACKENDS = ('mjx', 'mujoco')
 
 # What `data.backend=auto` picks where the world runs on it: the MuJoCo C engine on the
 # host's cores, the pairs rendered on the default device. Its datasets are deterministic
-# (two runs with MuJoCo Warp's kernels gave different pairs), and from cold caches it
-# writes them faster end to end than MJX, GPUs included: 100K arena pairs at 64 x 64 in 158
-# to 165 s on one H100's host (16 cores), against 253.6 to 315.1 s with MJX's Warp
-# kernels on an H100 while Warp compiles pools' kernels (55.3 to 56.6 s wall once its
-# kernel cache and JAX's compilation cache are warm); at 227 x 227 MJX's JAX kernels wrote
-# 50K pairs in 506 s on the H100 before a pool's compile stalled
-# (experiments/results/poker_gpu.md, benchmarks.md, pipeline_paper_gpu.md,
-# generate_pipeline_h100.md).
+# (MJX's with MuJoCo Warp's kernels are not), and from cold caches it writes them faster
+# end to end than MJX, GPUs included; MJX with Warp's kernels is faster on a GPU once
+# Warp's kernel cache and JAX's compilation cache are warm (figures:
+# experiments/results/generate_pipeline_h100.md, benchmarks.md, poker_gpu.md).
 AUTO_BACKEND = 'mujoco'
 
 

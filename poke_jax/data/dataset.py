@@ -12,6 +12,7 @@ metadata; `check_existing` refuses to mix datasets of different configs.
 from __future__ import annotations
 
 import collections
+import concurrent.futures
 import errno
 import itertools
 import json
@@ -375,9 +376,10 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
     of one object pool and of one size per pool (so each jitted function compiles once
     per pool), the pools in turn: every stretch of a split holds all pools alike.
 
-    With `data.concurrent_pools` k > 1, k pools simulate side by side, each pool's batches
-    in order in a thread of its own, at most one batch ahead of the writing; the batches
-    come in the same order and hold the same pairs as one pool at a time."""
+    With `data.concurrent_pools` k > 1, k pools simulate side by side: the batches are
+    handed in their order to k threads, at most k in the making or waiting for the
+    writing, and never two of one pool at once (a pool's collector runs one batch at a
+    time); they come in the same order and hold the same pairs as one pool at a time."""
     cfg = self._poke_config
     pools = world_lib.num_pools(cfg.sim)
     episode_ids = np.sort(episode_ids)
@@ -393,10 +395,10 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
     work.sort(key=lambda w: w[:2])
     together = min(concurrent_pools(cfg), len({w[1] for w in work}) or 1)
     self.stats.concurrent_pools = together
-    spans, gate = [], threading.Semaphore(together)
+    spans, busy = [], {pool: threading.Lock() for pool in {w[1] for w in work}}
 
     def simulate(pool, ids, size):
-      with gate:
+      with busy[pool]:
         tic = time.perf_counter()
         if pool not in self._collectors:
           self._collectors[pool] = collect.Collector(cfg, pool, self._backend)
@@ -404,23 +406,24 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
         spans.append((tic, time.perf_counter()))
       return batch
 
-    def of_pool(pool):
-      for _, p, ids, size in work:
-        if p == pool:
-          yield simulate(p, ids, size)
-
-    ahead = ({pool: prefetch.Background(of_pool(pool)) for pool in sorted({w[1] for w in work})}
-             if together > 1 else {})
+    threads = (concurrent.futures.ThreadPoolExecutor(together, 'pool')
+               if together > 1 else None)
+    pending = collections.deque()
     try:
-      for _, pool, ids, size in work:
-        batch = next(ahead[pool]) if ahead else simulate(pool, ids, size)
+      for i, (_, pool, ids, size) in enumerate(work):
+        if threads is None:
+          batch = simulate(pool, ids, size)
+        else:
+          while len(pending) < together and i + len(pending) < len(work):
+            pending.append(threads.submit(simulate, *work[i + len(pending)][1:]))
+          batch = pending.popleft().result()
         for columns in batch:
           self.stats.add(columns)
         bar.update(sum(shards.num_rows(c) for c in batch))
         yield batch
     finally:
-      for background in ahead.values():
-        background.close()
+      if threads is not None:      # Drops the batches not begun; waits for those begun.
+        threads.shutdown(wait=True, cancel_futures=True)
       # Seconds during which some pool was simulating (its batches' spans, overlaps once).
       self.stats.simulate_s = timing.union_seconds(spans)
     self.stats.diverged = sum(c.diverged for c in self._collectors.values())

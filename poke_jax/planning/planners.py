@@ -150,6 +150,31 @@ def aimed_push(world: world_lib.PokeWorld, xy, goal_xy, radius, contact, poke_le
                      finger_radius=world.finger_radius)
 
 
+def oracle_push(world: world_lib.PokeWorld, config: ml_collections.ConfigDict):
+  """The `oracle` planner's poke, from ground truth: `push(target, xy, yaw, goal_xy) ->
+  (action [4], overshoots)` pushes slot `target`, at `xy` with heading `yaw`, through its
+  centre of mass towards `goal_xy` (`push_toward`, or `push_at_centre` in a world poked by
+  forces), the finger coming down a clearance behind where it first touches the object
+  (not behind the bounding radius, which for a long object turned across the push leaves
+  a full stroke short)."""
+  lo, hi = (float(v) for v in config.sim.poke_length)
+  gain = config.eval.oracle_gain
+  if world.POKE == 'force':
+    return lambda target, xy, yaw, goal: push_at_centre(xy, goal, (lo, hi), gain)
+  finger = world.finger_radius
+  outline = jnp.asarray(geometry.footprint_outline(world), jnp.float32)
+  decel = jnp.asarray(geometry.slide_on_decel(world), jnp.float32)
+  push_time = config.sim.push_steps * float(world.mj_model.opt.timestep)
+
+  def push(target, xy, yaw, goal):
+    u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
+    contact = geometry.first_touch(outline[target], yaw, u, finger) - finger
+    return push_toward(xy, goal, contact + finger, contact, (lo, hi), gain,
+                       decel=decel[target], push_time=push_time, finger_radius=finger)
+
+  return push
+
+
 def make_planner(name: str, world: world_lib.PokeWorld,
                  config: ml_collections.ConfigDict) -> Planner:
   """The jittable planner `name` (one of `JITTED`) for `world`."""
@@ -157,12 +182,6 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     raise ValueError(f'unknown planner {name!r}: choose from {", ".join(PLANNERS)}')
   model = networks.make_model(config)
   bins = labels.Bins.from_config(config)
-  lo, hi = (float(v) for v in config.sim.poke_length)
-  finger = world.finger_radius
-  if world.POKE == 'finger':
-    outline = jnp.asarray(geometry.footprint_outline(world), jnp.float32)
-    decel = jnp.asarray(geometry.slide_on_decel(world), jnp.float32)
-  push_time = config.sim.push_steps * float(world.mj_model.opt.timestep)
   apply = lambda params, method, *args: model.apply({'params': params}, *args, method=method)
 
   views = symmetry.check(config.eval.get('symmetry', 'none'), config, 'eval.symmetry')
@@ -170,6 +189,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
   allowed = lambda obs: ~obs.missed[None] if retry else None
   none = jnp.int32(-1)
   stop_at = float(config.eval.get('stop_probability', 0.5))
+  push = oracle_push(world, config)
 
   def greedy(params, obs, key):
     del key
@@ -231,18 +251,7 @@ def make_planner(name: str, world: world_lib.PokeWorld,
     del params, key
     pos, quat = world.object_pose(obs.state)
     xy, goal = pos[obs.target, :2], obs.goal_pos[:2]
-    if world.POKE == 'force':
-      action, overshoots = push_at_centre(xy, goal, (lo, hi), config.eval.oracle_gain)
-      return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots, none
-    # Where the finger, pushing along u through the centre of mass, first touches it.
-    u = (goal - xy) / jnp.maximum(jnp.linalg.norm(goal - xy), 1e-9)
-    yaw = rotations.yaw_from_quat(quat[obs.target])
-    contact = geometry.first_touch(outline[obs.target], yaw, u, finger) - finger
-    # The finger comes down a clearance behind that first touch (not behind the bounding
-    # radius, which for a long object turned across the push leaves a full stroke short).
-    action, overshoots = push_toward(xy, goal, contact + finger, contact, (lo, hi),
-                                     config.eval.oracle_gain, decel=decel[obs.target],
-                                     push_time=push_time, finger_radius=finger)
+    action, overshoots = push(obs.target, xy, rotations.yaw_from_quat(quat[obs.target]), goal)
     return action, (jnp.linalg.norm(goal - xy) < config.eval.oracle_stop) | overshoots, none
 
   return dict(greedy=greedy, forward_search=forward_search, random=random,

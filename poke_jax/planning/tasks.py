@@ -187,47 +187,48 @@ def _poked(world: world_lib.PokeWorld, num: int, seed: int) -> list[Task]:
   body = np.asarray(world.qpos_adr)[:, None] + np.arange(7)     # [N, 7] each slot's qpos
   sample = jax.jit(jax.vmap(world.sample_scene))
   tasks = []
-  for batch in range(40):
-    masks, xys, yaws = (np.asarray(a, np.float64) for a in sample(
-        _scene_keys(seed, 'poked', world.pool, batch)))
-    masks = masks.astype(bool)
-    slots = np.array([rng.choice(np.nonzero(m & long_axis)[0]) if np.any(m & long_axis)
-                      else -1 for m in masks])
-    keep = slots >= 0
-    masks, xys, yaws, slots = masks[keep], xys[keep], yaws[keep], slots[keep]
-    if not len(slots):
-      continue
-    rows = np.arange(len(slots))
-    before = physics.place(masks, xys, yaws)
-    pos, _ = physics.object_pose(before)
-    reach = 0.6 * radius[slots] * np.sqrt(rng.uniform(size=len(slots)))
-    angle = rng.uniform(0, 2 * np.pi, len(slots))
-    p = pos[rows, slots, :2] + reach[:, None] * np.stack([np.cos(angle), np.sin(angle)], -1)
-    action = np.concatenate([p, rng.uniform(0, 2 * np.pi, (len(slots), 1)),
-                             rng.uniform(lo, hi, (len(slots), 1))], -1)
-    after = physics.poke(before, action)
-    pos_after, _ = physics.object_pose(after)
-    shift = np.linalg.norm(pos_after[..., :2] - pos[..., :2], axis=-1)     # [B, N]
-    qpos = after.qpos[rows[:, None], body[slots]]                           # [B, 7]
-    x, y = qpos[:, 4], qpos[:, 5]      # The body's z axis leans by arccos(1 - 2 (x² + y²)).
-    lean = np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
-    for i, slot in enumerate(slots):
-      others = masks[i].copy()
-      others[slot] = False
-      goal = qpos[i, :2]
-      limit = cfg.arena_half - radius[slot] - margin
-      if (not POKED_SHIFT[0] <= shift[i, slot] <= POKED_SHIFT[1]
-          or np.any(shift[i][others] > POKED_OTHERS) or lean[i] > POKED_TILT
-          or np.any(np.abs(goal) > limit)
-          or not _clear(xys[i], radius, masks[i], slot, goal, margin)):
+  with physics:
+    for batch in range(40):
+      masks, xys, yaws = (np.asarray(a, np.float64) for a in sample(
+          _scene_keys(seed, 'poked', world.pool, batch)))
+      masks = masks.astype(bool)
+      slots = np.array([rng.choice(np.nonzero(m & long_axis)[0]) if np.any(m & long_axis)
+                        else -1 for m in masks])
+      keep = slots >= 0
+      masks, xys, yaws, slots = masks[keep], xys[keep], yaws[keep], slots[keep]
+      if not len(slots):
         continue
-      goal_xy, goal_yaw = xys[i].copy(), yaws[i].copy()
-      goal_xy[slot] = goal
-      goal_yaw[slot] = rotations.yaw_from_quat(qpos[i, 3:])
-      tasks.append(Task(mask=masks[i], xy=xys[i], yaw=yaws[i], goal_xy=goal_xy,
-                        goal_yaw=goal_yaw, target=np.int32(slot), budget=np.int32(1)))
-      if len(tasks) == num:
-        return tasks
+      rows = np.arange(len(slots))
+      before = physics.place(masks, xys, yaws)
+      pos, _ = physics.object_pose(before)
+      reach = 0.6 * radius[slots] * np.sqrt(rng.uniform(size=len(slots)))
+      angle = rng.uniform(0, 2 * np.pi, len(slots))
+      p = pos[rows, slots, :2] + reach[:, None] * np.stack([np.cos(angle), np.sin(angle)], -1)
+      action = np.concatenate([p, rng.uniform(0, 2 * np.pi, (len(slots), 1)),
+                               rng.uniform(lo, hi, (len(slots), 1))], -1)
+      after = physics.poke(before, action)
+      pos_after, _ = physics.object_pose(after)
+      shift = np.linalg.norm(pos_after[..., :2] - pos[..., :2], axis=-1)     # [B, N]
+      qpos = after.qpos[rows[:, None], body[slots]]                           # [B, 7]
+      x, y = qpos[:, 4], qpos[:, 5]      # The body's z axis leans by arccos(1 - 2 (x² + y²)).
+      lean = np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
+      for i, slot in enumerate(slots):
+        others = masks[i].copy()
+        others[slot] = False
+        goal = qpos[i, :2]
+        limit = cfg.arena_half - radius[slot] - margin
+        if (not POKED_SHIFT[0] <= shift[i, slot] <= POKED_SHIFT[1]
+            or np.any(shift[i][others] > POKED_OTHERS) or lean[i] > POKED_TILT
+            or np.any(np.abs(goal) > limit)
+            or not _clear(xys[i], radius, masks[i], slot, goal, margin)):
+          continue
+        goal_xy, goal_yaw = xys[i].copy(), yaws[i].copy()
+        goal_xy[slot] = goal
+        goal_yaw[slot] = rotations.yaw_from_quat(qpos[i, 3:])
+        tasks.append(Task(mask=masks[i], xy=xys[i], yaw=yaws[i], goal_xy=goal_xy,
+                          goal_yaw=goal_yaw, target=np.int32(slot), budget=np.int32(1)))
+        if len(tasks) == num:
+          return tasks
   raise ValueError(f"could not lay out {num} 'poked' tasks in this arena")
 
 

@@ -65,6 +65,19 @@ class CpuPhysics:
     self._obj_dof = world.dof_adr[:, None] + np.arange(6)
     self._park = np.concatenate([world.park_qpos, np.tile([1.0, 0, 0, 0], (world.num_slots, 1))], -1)
 
+  def close(self) -> None:
+    """Stops this instance's rollout threads (the instance itself, which its jitted
+    functions refer to, waits for the cyclic garbage collector)."""
+    if self._rollout is not None:
+      self._rollout.close()
+      self._rollout = None
+
+  def __enter__(self) -> 'CpuPhysics':
+    return self
+
+  def __exit__(self, *exc) -> None:
+    self.close()
+
   # ---- state plumbing -------------------------------------------------------------------
 
   def _pin(self, qpos, qvel, mask, finger_xyz):

@@ -18,6 +18,8 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
+from google.protobuf import message
+from tensorflow_datasets.core import decode
 from tensorflow_datasets.proto import tf_example_pb2
 
 from poke_jax import prefetch as prefetch_lib
@@ -70,6 +72,8 @@ class Head:
     return getattr(self.source, name)
 
 
+_DECODE = decode.DeserializeMethod.DESERIALIZE_AND_DECODE
+
 # What `Goals` reads of every pair.
 GOAL_FEATURES = ('episode_id', 'step', 'length_bin')
 
@@ -91,6 +95,8 @@ def read_all(source, chunk: int = 1024, features=TRAIN_FEATURES) -> dict[str, np
   parsing leaves it mostly to array_record's reading threads
   (experiments/results/read_all/fast_parse_cpu.txt)."""
   n = len(source)
+  if not n:
+    raise ValueError('no examples to read: the source is empty')
   out = None
   for start in range(0, n, chunk):
     out = _fill(source, list(range(start, min(start + chunk, n))), features, out, start, n)
@@ -99,13 +105,16 @@ def read_all(source, chunk: int = 1024, features=TRAIN_FEATURES) -> dict[str, np
 
 def _serialized(source, indices: list[int]):
   """(the serialized records of `indices`, the features that decode them) of a TFDS data
-  source or a `Head` of one; None for other sources."""
+  source or a `Head` of one that decodes its records in full (no `decoders`); None for
+  other sources."""
   if isinstance(source, Head):
     indices = [source._check(i) for i in indices]   # pylint: disable=protected-access
     source = source.source
   raw, info = getattr(source, 'data_source', None), getattr(source, 'dataset_info', None)
-  if raw is None or getattr(info, 'features', None) is None:
-    return None
+  if (raw is None or getattr(info, 'features', None) is None
+      or getattr(source, 'decoders', None) is not None
+      or getattr(source, 'deserialize_method', _DECODE) != _DECODE):
+    return None    # Its examples are not TFDS's full decoding of the records.
   return raw.__getitems__(indices), info.features
 
 
@@ -129,6 +138,8 @@ def _fill(source, indices: list[int], features, out=None, start: int = 0,
   (allocated for `size` rows, default len(indices), where None). Each call checks its first
   record's parse against TFDS's decoding, and decodes with TFDS where they differ (a
   feature stored otherwise) or the source gives no serialized records."""
+  if not indices:
+    raise ValueError('no examples to read: the index list is empty')
   got = _serialized(source, indices)
   if got is not None:
     records, decoder = got
@@ -141,9 +152,10 @@ def _fill(source, indices: list[int], features, out=None, start: int = 0,
   if records is not None:
     try:
       _parse_into(out, records, start)
-      if all(np.array_equal(out[k][start], reference[k]) for k in out):
+      if all(np.array_equal(out[k][start], reference[k],
+                            equal_nan=np.issubdtype(out[k].dtype, np.inexact)) for k in out):
         return out
-    except (KeyError, ValueError, TypeError):
+    except (KeyError, IndexError, ValueError, TypeError, message.DecodeError):
       pass
   examples = source.__getitems__(indices)
   for k, array in out.items():
