@@ -10,6 +10,13 @@ one JSON line: the decoded location's top-1 and its share within one bin of the 
 not the label's), the length's top-1 (*no poke* included), and no-poke recall and false
 (pairs decoded as *no poke* among the no-poke pairs and among the others). Unlike
 training's validation figures, nothing is teacher-forced.
+
+Over the executed pokes it also gives how far (pixels, mean and median) the decoded poke
+point lies from the poke's own pixel (`poke_pixel`): at the decoded bin's centre, as greedy
+pokes (`location_px`), and at the mean of the bin centres of the 3 x 3 bins around it
+weighted by the location head's probabilities (`location_local_mean_px`, a sub-bin
+decoding), beside the figure of the label's own bin centre (`label_centre_px`, what a
+perfect classifier of the bins gives).
 """
 
 import argparse
@@ -20,6 +27,7 @@ import jax
 import numpy as np
 
 from poke_jax.data import dataset
+from poke_jax.data import labels
 from poke_jax.evaluation import checkpoints
 from poke_jax.models import networks
 from poke_jax.models import poke_model
@@ -29,22 +37,43 @@ from poke_jax.training import input_pipeline
 def decode_split(config, params, data: dict, views: str, batch: int = 64) -> dict:
   model = networks.make_model(config)
   decode = jax.jit(lambda p, a, b: model.apply({'params': p}, a, b, views=views,
-                                               method=poke_model.PokeModel.decode)[0])
+                                               method=poke_model.PokeModel.decode))
   n = len(data['location_bin'])
   out = [decode(params, data['image_before'][i:i + batch], data['image_after'][i:i + batch])
          for i in range(0, n, batch)]
-  loc, ang, length = (np.concatenate([np.asarray(o[k]) for o in out]) for k in range(3))
+  loc, ang, length = (np.concatenate([np.asarray(o[0][k]) for o in out]) for k in range(3))
+  loc_probs = np.concatenate([np.asarray(o[1][0]) for o in out])
   g = config.data.location_grid
   true_loc, true_ang, true_len = data['location_bin'], data['angle_bin'], data['length_bin']
   near = np.maximum(np.abs(loc // g - true_loc // g), np.abs(loc % g - true_loc % g)) <= 1
   no_poke = config.data.length_bins
   stop, is_stop = length == no_poke, true_len == no_poke
+  # The decoded poke point's distance to the poke's own pixel, over the executed pokes.
+  bins = labels.Bins.from_config(config)
+  h, w = data['image_before'].shape[1:3]
+  centres = np.asarray(labels.location_centre(bins, np.arange(g * g), h, w))   # [L, 2]
+  row, col = np.divmod(loc, g)
+  dr, dc = np.meshgrid(np.arange(-1, 2), np.arange(-1, 2), indexing='ij')
+  rows, cols = row[:, None] + dr.reshape(-1), col[:, None] + dc.reshape(-1)      # [n, 9]
+  inside = (rows >= 0) & (rows < g) & (cols >= 0) & (cols < g)
+  window = np.clip(rows, 0, g - 1) * g + np.clip(cols, 0, g - 1)
+  weight = np.where(inside, np.take_along_axis(loc_probs, window, 1), 0.0)
+  local_mean = (np.einsum('nk,nkc->nc', weight, centres[window])
+                / np.maximum(weight.sum(1, keepdims=True), 1e-12))
+  poked = np.asarray(data['executed'], bool) & ~is_stop
+  pixel = data['poke_pixel'][poked]
+  error = lambda points: np.linalg.norm(points[poked] - pixel, axis=-1)
+  pixel_figures = {name: dict(mean=float(np.mean(e)), median=float(np.median(e)))
+                   for name, e in (('location_px', error(centres[loc])),
+                                   ('location_local_mean_px', error(local_mean)),
+                                   ('label_centre_px', error(centres[true_loc])))}
   return dict(pairs=int(n), location_acc=float(np.mean(loc == true_loc)),
               location_within_1=float(np.mean(near)),
               angle_acc=float(np.mean(ang == true_ang)),
               length_acc=float(np.mean(length == true_len)),
               no_poke_recall=float(np.mean(stop[is_stop])),
-              no_poke_false=float(np.mean(stop[~is_stop])))
+              no_poke_false=float(np.mean(stop[~is_stop])),
+              executed_pokes=int(poked.sum()), **pixel_figures)
 
 
 def main():
@@ -57,7 +86,8 @@ def main():
     config = checkpoints.load_config(run)
     params, step = checkpoints.load_params(config, run)
     data_dir = config.train.data_dir or str(pathlib.Path(run) / 'data')
-    data = input_pipeline.read_all(dataset.load(data_dir)[args.split])
+    data = input_pipeline.read_all(dataset.load(data_dir)[args.split],
+                                   features=input_pipeline.TRAIN_FEATURES + ('poke_pixel',))
     for views in args.views.split(','):
       figures = decode_split(config, params, data, views)
       print(json.dumps(dict(run=run, step=step, split=args.split, views=views, **figures)),
