@@ -16,7 +16,9 @@ point lies from the poke's own pixel (`poke_pixel`): at the decoded bin's centre
 pokes (`location_px`), and at the mean of the bin centres of the 3 x 3 bins around it
 weighted by the location head's probabilities (`location_local_mean_px`, a sub-bin
 decoding), beside the figure of the label's own bin centre (`label_centre_px`, what a
-perfect classifier of the bins gives).
+perfect classifier of the bins gives); where the decoded stroke ends against where the
+pair's ends (`end_px`; `end_across_px`, across the decoded stroke: how far to one side of
+the push it passes); and its theta's error (`angle_deg`).
 """
 
 import argparse
@@ -63,10 +65,26 @@ def decode_split(config, params, data: dict, views: str, batch: int = 64) -> dic
   poked = np.asarray(data['executed'], bool) & ~is_stop
   pixel = data['poke_pixel'][poked]
   error = lambda points: np.linalg.norm(points[poked] - pixel, axis=-1)
+  # The strokes in the image (the camera looks straight down: world x is the column, world
+  # y the row upwards), from the decoded bins and from the pair's own poke.
+  px_per_m = _pixels_per_metre(config)
+  def stroke(point, theta, length):
+    u = np.stack([-np.sin(theta), np.cos(theta)], -1)        # (row, col) of (cos, sin).
+    return point + 0.5 * (length * px_per_m)[:, None] * u, u
+  angle_c, length_c = (np.asarray(f(bins, b)) for f, b in (
+      (labels.angle_centre, ang), (labels.length_centre, np.minimum(length, no_poke - 1))))
+  end, u = stroke(centres[loc][poked], angle_c[poked], length_c[poked])
+  true_end, _ = stroke(pixel, data['poke'][poked, 2], data['poke'][poked, 3])
+  off = true_end - end
+  turn = np.degrees(np.abs(np.angle(np.exp(1j * (angle_c[poked] - data['poke'][poked, 2])))))
   pixel_figures = {name: dict(mean=float(np.mean(e)), median=float(np.median(e)))
                    for name, e in (('location_px', error(centres[loc])),
                                    ('location_local_mean_px', error(local_mean)),
-                                   ('label_centre_px', error(centres[true_loc])))}
+                                   ('label_centre_px', error(centres[true_loc])),
+                                   ('end_px', np.linalg.norm(off, axis=-1)),
+                                   ('end_across_px', np.abs(off[:, 0] * u[:, 1]
+                                                            - off[:, 1] * u[:, 0])),
+                                   ('angle_deg', turn))}
   return dict(pairs=int(n), location_acc=float(np.mean(loc == true_loc)),
               location_within_1=float(np.mean(near)),
               angle_acc=float(np.mean(ang == true_ang)),
@@ -74,6 +92,15 @@ def decode_split(config, params, data: dict, views: str, batch: int = 64) -> dic
               no_poke_recall=float(np.mean(stop[is_stop])),
               no_poke_false=float(np.mean(stop[~is_stop])),
               executed_pokes=int(poked.sum()), **pixel_figures)
+
+
+def _pixels_per_metre(config) -> float:
+  """Image pixels per metre on the table plane at the image's centre (default camera)."""
+  from poke_jax.sim import world as world_lib   # pylint: disable=g-import-not-at-top
+  renderer = world_lib.PokeWorld(config.sim, config.render, pool=0).renderer
+  a, b = (np.asarray(renderer.project(np.array(p, np.float32))) for p in
+          ([0.0, 0.0, 0.0], [0.1, 0.0, 0.0]))
+  return float(np.linalg.norm(b - a) / 0.1)
 
 
 def main():

@@ -17,6 +17,11 @@ every other poke is scored against it as the evaluation scores a planner: pose e
   bins_loc / bins_angle / bins_length: one head's bin decoded, the others exact;
   loc_Xmm:      the poke point moved X mm in a random direction, the rest exact;
   angle_Xdeg:   theta turned by X deg (either sign);
+  across_Xmm / along_Xmm: the poke point moved X mm across the stroke or along it (the
+                push ending X mm further or shorter), the rest exact;
+  same_end_Xmm: the stroke 2X mm longer or shorter with its end kept (it starts X mm
+                further back or on): the label's point (the stroke's midpoint) moves X mm
+                along it, and what the finger does after it meets the object does not;
   centre_push:  the ground-truth push through the target towards the goal's position
                 (`planners.oracle_push`, the `oracle` planner's poke): a pose-blind poke
                 that knows where the goal is, as blob's does;
@@ -54,6 +59,7 @@ from poke_jax.sim import world as world_lib
 
 LOC_MM = (2, 5, 10, 16, 25)
 ANGLE_DEG = (5, 10, 20)
+SPLIT_MM = (5, 10, 20)
 METRICS = ('pose_error_deg', 'relative_location_error')
 
 
@@ -162,6 +168,16 @@ def variant_pokes(world, bins, goals, rng) -> tuple[dict, np.ndarray]:
   for deg in ANGLE_DEG:
     sign = rng.choice([-1.0, 1.0], len(poke))
     out[f'angle_{deg}deg'] = joined(xy, theta + sign * np.radians(deg), length)
+  u = np.stack([np.cos(theta), np.sin(theta)], -1)
+  normal = np.stack([-u[:, 1], u[:, 0]], -1)
+  for mm in SPLIT_MM:
+    sign = rng.choice([-1.0, 1.0], (len(poke), 1))
+    out[f'across_{mm}mm'] = joined(xy + sign * mm / 1000 * normal, theta, length)
+    out[f'along_{mm}mm'] = joined(xy + sign * mm / 1000 * u, theta, length)
+    # The stroke longer or shorter by 2 X, its end kept: it starts X further back or on.
+    lo, hi = (float(v) for v in world.config.poke_length)
+    longer = np.clip(length - sign[:, 0] * 2 * mm / 1000, lo, hi)
+    out[f'same_end_{mm}mm'] = joined(xy + 0.5 * (length - longer)[:, None] * u, theta, longer)
   return out, np.linalg.norm(decoded - xy, axis=-1)
 
 
