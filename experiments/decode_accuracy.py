@@ -18,7 +18,8 @@ weighted by the location head's probabilities (`location_local_mean_px`, a sub-b
 decoding), beside the figure of the label's own bin centre (`label_centre_px`, what a
 perfect classifier of the bins gives); where the decoded stroke ends against where the
 pair's ends (`end_px`; `end_across_px`, across the decoded stroke: how far to one side of
-the push it passes); and its theta's error (`angle_deg`).
+the push it passes); and its theta's error (`angle_deg`; `angle_deg_location_right`, on
+the pairs whose location it decodes right).
 """
 
 import argparse
@@ -84,7 +85,9 @@ def decode_split(config, params, data: dict, views: str, batch: int = 64) -> dic
                                    ('end_px', np.linalg.norm(off, axis=-1)),
                                    ('end_across_px', np.abs(off[:, 0] * u[:, 1]
                                                             - off[:, 1] * u[:, 0])),
-                                   ('angle_deg', turn))}
+                                   ('angle_deg', turn),
+                                   ('angle_deg_location_right',
+                                    turn[(loc == true_loc)[poked]]))}
   return dict(pairs=int(n), location_acc=float(np.mean(loc == true_loc)),
               location_within_1=float(np.mean(near)),
               angle_acc=float(np.mean(ang == true_ang)),
