@@ -19,7 +19,9 @@ decoding), beside the figure of the label's own bin centre (`label_centre_px`, w
 perfect classifier of the bins gives); where the decoded stroke ends against where the
 pair's ends (`end_px`; `end_across_px`, across the decoded stroke: how far to one side of
 the push it passes); and its theta's error (`angle_deg`; `angle_deg_location_right`, on
-the pairs whose location it decodes right).
+the pairs whose location it decodes right), beside how far theta is from the direction
+in which the pair's most-moved object moved (`displacement_angle_deg`, ground truth: what
+the objects' motion alone tells of theta).
 """
 
 import argparse
@@ -87,7 +89,8 @@ def decode_split(config, params, data: dict, views: str, batch: int = 64) -> dic
                                                             - off[:, 1] * u[:, 0])),
                                    ('angle_deg', turn),
                                    ('angle_deg_location_right',
-                                    turn[(loc == true_loc)[poked]]))}
+                                    turn[(loc == true_loc)[poked]]),
+                                   ('displacement_angle_deg', _displacement_turn(data)[poked]))}
   return dict(pairs=int(n), location_acc=float(np.mean(loc == true_loc)),
               location_within_1=float(np.mean(near)),
               angle_acc=float(np.mean(ang == true_ang)),
@@ -95,6 +98,16 @@ def decode_split(config, params, data: dict, views: str, batch: int = 64) -> dic
               no_poke_recall=float(np.mean(stop[is_stop])),
               no_poke_false=float(np.mean(stop[~is_stop])),
               executed_pokes=int(poked.sum()), **pixel_figures)
+
+
+def _displacement_turn(data: dict) -> np.ndarray:
+  """Per pair, the angle (deg) between the poke's theta and the direction in which its
+  most-moved object moved (ground truth): how well the objects' motion alone tells theta."""
+  shift = data['object_pos_after'][..., :2] - data['object_pos_before'][..., :2]
+  moved = np.linalg.norm(shift, axis=-1) * data['object_mask']
+  d = shift[np.arange(len(shift)), np.argmax(moved, -1)]
+  heading = np.arctan2(d[:, 1], d[:, 0])
+  return np.degrees(np.abs(np.angle(np.exp(1j * (heading - data['poke'][:, 2])))))
 
 
 def _pixels_per_metre(config) -> float:
@@ -117,7 +130,9 @@ def main():
     params, step = checkpoints.load_params(config, run)
     data_dir = config.train.data_dir or str(pathlib.Path(run) / 'data')
     data = input_pipeline.read_all(dataset.load(data_dir)[args.split],
-                                   features=input_pipeline.TRAIN_FEATURES + ('poke_pixel',))
+                                   features=input_pipeline.TRAIN_FEATURES + (
+                                       'poke_pixel', 'object_pos_before', 'object_pos_after',
+                                       'object_mask'))
     for views in args.views.split(','):
       figures = decode_split(config, params, data, views)
       print(json.dumps(dict(run=run, step=step, split=args.split, views=views, **figures)),
