@@ -250,7 +250,9 @@ for part in "$@"; do
       # else paper) with the flags of $PIPELINE_FLAGS, in /tmp/pipeline_VARIANT: a later call on the same machine
       # finds the dataset made and resumes the training where it stopped. The summary
       # (pipeline.json, pipeline.md), metrics.jsonl and eval/metrics.json go to $OUT as
-      # each stage ends; the whole log to $OUT/pipeline.log. $PIPELINE_MEM caps the
+      # each stage ends; the whole log to $OUT/pipeline.log; then the model's decoded
+      # strokes on the validation pairs (experiments/decode_accuracy.py) to
+      # $OUT/pipeline_decode.jsonl. $PIPELINE_MEM caps the
       # pipeline's share of the GPU's memory (XLA_PYTHON_CLIENT_MEM_FRACTION). With $WARM
       # set, a second process compiles the evaluation's programs into the persistent cache
       # meanwhile, as the poker part's warm-up does: a run of the same config and flags
@@ -293,6 +295,10 @@ for part in "$@"; do
       stop_warm
       for f in pipeline.json pipeline.md metrics.jsonl; do cp $dir/$f "$out/" 2>/dev/null; done
       cp $dir/eval/metrics.json "$out/pipeline_eval.json" 2>/dev/null
+      # The trained model's decoded strokes against the validation pairs' own
+      # (experiments/results/poke_resolution.md), while its checkpoint is here.
+      python3 experiments/decode_accuracy.py --views none $dir > "$out/pipeline_decode.jsonl" \
+        2> "$out/pipeline_decode.log" || echo "decode_accuracy exit $?" >> "$out/pipeline_times.txt"
       filter < "$out/pipeline.log" | tail -40;;
     seeds) # On the pipeline part's dataset and flags: the runs of $SEED_RUNS (default
       # "inverse_s0 joint_s1 inverse_s1"; MODEL_sSEED, MODEL joint or inverse, the latter
