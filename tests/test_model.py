@@ -316,7 +316,8 @@ def test_decoding_over_the_dihedral_views_is_equivariant():
   with config.unlocked():
     config.model.feature_dim = 0
     config.model.local_heads = True
-    config.model.glimpse = 8           # Its windows move with the views too.
+    config.model.glimpse = 8           # Its windows move with the views too,
+    config.model.pixel_map = 4         # and the pixel map with them.
   model = networks.make_model(config)
   params = networks.init_params(model, jax.random.PRNGKey(3))
   rng = np.random.default_rng(0)     # Random images: no symmetric ties between bins.
@@ -456,6 +457,44 @@ def test_one_hidden_state_serves_many_candidate_locations():
     np.testing.assert_allclose(apply(method, h, *args), repeated, atol=1e-5)
     np.testing.assert_allclose(apply(method, h, *args, features), repeated, atol=1e-5)
   assert not np.allclose(features[0], features[1])   # The features do depend on the location.
+
+
+def test_pixel_map_scores_each_bin_from_the_pixels_around_its_centre():
+  """`model.pixel_map`: each location bin's logit gains the value of a half-resolution map
+  of convolutions over both images at the bin centre's cell, so that changing pixels in
+  one corner moves the logits of the bins there and of no bin across the image."""
+  config, model, params = _tiny_with_local_heads(pixel_map=4)
+  rng = np.random.default_rng(2)
+  size = config.render.height
+  before, after = (rng.integers(0, 256, (1, size, size, 3), dtype=np.uint8) for _ in range(2))
+  changed = after.copy()
+  changed[:, :4, :4] = 255 - changed[:, :4, :4]     # The top-left corner's 4 x 4 pixels.
+  apply = _jitted_apply(model, params)
+  pixel_logits = lambda b, a: np.asarray(model.apply(
+      {'params': params}, apply(poke_model.PokeModel.inverse_hidden,
+                                *apply(poke_model.PokeModel.encode_pair, b, a), b, a),
+      method=lambda m, h: m.inverse._pixel_logits(h))).reshape(20, 20)
+  base, moved = pixel_logits(before, after), pixel_logits(before, changed)
+  assert not np.allclose(base[0, 0], moved[0, 0])
+  np.testing.assert_array_equal(base[10:, :], moved[10:, :])   # Over 8 pixels away.
+  np.testing.assert_array_equal(base[:, 10:], moved[:, 10:])
+  # The location logits are the dense head's plus the map's.
+  h = apply(poke_model.PokeModel.inverse_hidden,
+            *apply(poke_model.PokeModel.encode_pair, before, after), before, after)
+  with config.unlocked():
+    config.model.pixel_map = 0
+  without = networks.make_model(config)
+  dense_and_map = model.apply({'params': params}, h, method=poke_model.PokeModel.location_logits)
+  dense_params = {k: v for k, v in params.items()}
+  dense_params['inverse'] = {k: v for k, v in params['inverse'].items()
+                             if not k.startswith('pixel_head')}
+  dense = without.apply({'params': dense_params}, h[:, :h.shape[1] - 2 * size * size * 3],
+                        method=poke_model.PokeModel.location_logits)
+  np.testing.assert_allclose(dense_and_map, dense + base.reshape(1, -1), rtol=1e-5, atol=1e-5)
+  with config.unlocked():
+    config.model.pixel_map = -1
+  with pytest.raises(ValueError, match='model.pixel_map=-1'):
+    poke_model.ModelSpec.from_config(config)
 
 
 def test_glimpse_reads_both_images_pixels_around_the_location():

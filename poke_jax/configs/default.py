@@ -136,6 +136,9 @@ def model_config() -> ml_collections.ConfigDict:
       # g > 0: the angle and length heads also read both images' pixels in a g x g window
       # around the location, through convolutions of their own (0: off).
       glimpse=0,
+      # c > 0: the location logits also get a map at half the image's resolution, from
+      # convolutions of c channels over both images' pixels and their difference (0: off).
+      pixel_map=0,
       forward_hidden=1024,
       # True: the forward model predicts the change of the features, x_t+1 = x_t + f(x_t,
       # u) (models.poke_model.ForwardModel). On the main job's data it learns f = 0 (its

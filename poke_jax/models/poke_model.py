@@ -203,6 +203,13 @@ class InverseModel(nn.Module):
   # after two poolings blur. `hidden_state` then needs the images, of size `image_size`.
   glimpse: int = 0
   image_size: Sequence[int] = ()
+  # c > 0: the location logits also get a map of logits at half the image's resolution,
+  # from convolutions (c channels) over both images' pixels and their difference: the
+  # place where the finger met the object is a matter of millimetres (a stroke 2 cm to
+  # one side turns the object as a pose-blind push does,
+  # experiments/results/poke_resolution.md), which the location bins resolve to 3.3 cm
+  # and conv5's cells to about 11 cm. `hidden_state` then needs the images.
+  pixel_map: int = 0
 
   def setup(self):
     self.trunk = [nn.Dense(self.hidden, dtype=self.dtype), nn.Dense(self.hidden, dtype=self.dtype)]
@@ -228,6 +235,13 @@ class InverseModel(nn.Module):
                           nn.Conv(32, (3, 3), (2, 2), padding='SAME', dtype=self.dtype),
                           nn.Conv(64, (3, 3), (2, 2), padding='SAME', dtype=self.dtype),
                           nn.Dense(self.hidden // 2, dtype=self.dtype)]
+    if self.pixel_map:
+      if len(self.image_size) != 2:
+        raise ValueError('model.pixel_map needs the image size (height, width)')
+      c = self.pixel_map
+      self.pixel_head = [nn.Conv(c, (5, 5), (2, 2), padding='SAME', dtype=self.dtype),
+                         nn.Conv(c, (3, 3), padding='SAME', dtype=self.dtype),
+                         nn.Conv(1, (1, 1), dtype=self.dtype)]
     self.angle_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
                        nn.Dense(self.num_angles, dtype=self.dtype)]
     self.length_head = [nn.Dense(self.hidden // 2, dtype=self.dtype),
@@ -246,8 +260,9 @@ class InverseModel(nn.Module):
 
   def hidden_state(self, x_t, x_next, train: bool = False, before=None, after=None):
     """The trunk's output [B, hidden] (then, with `split_trunk`, the heads' trunk's
-    [B, hidden]; then, with `local_map`, both flattened maps; then, with `glimpse`, both
-    images [B, H, W, 3] `before` and `after` flattened, scaled as the encoder's input)."""
+    [B, hidden]; then, with `local_map`, both flattened maps; then, with `glimpse` or
+    `pixel_map`, both images [B, H, W, 3] `before` and `after` flattened, scaled as the
+    encoder's input)."""
     pair = jnp.concatenate([x_t, x_next], -1)
     outputs = []
     for trunk in [self.trunk] + ([self.head_trunk] if self.split_trunk else []):
@@ -259,9 +274,10 @@ class InverseModel(nn.Module):
     if self.local_map:
       n = int(np.prod(self.local_map))
       h = jnp.concatenate([h, x_t[:, :n].astype(h.dtype), x_next[:, :n].astype(h.dtype)], -1)
-    if self.glimpse:
+    if self.glimpse or self.pixel_map:
       if before is None or after is None:
-        raise ValueError('model.glimpse: hidden_state needs the images before and after')
+        raise ValueError('model.glimpse and model.pixel_map: hidden_state needs the images '
+                         'before and after')
       pixels = lambda images: scaled_pixels(images, h.dtype).reshape(h.shape[0], -1)
       h = jnp.concatenate([h, pixels(before), pixels(after)], -1)
     return h
@@ -272,13 +288,33 @@ class InverseModel(nn.Module):
     start = self._trunks_width
     return h[:, start:start + self._maps_width].reshape(-1, 2, mh, mw, c)
 
+  def _images(self, h):
+    """Both images from `h` (with `glimpse` or `pixel_map`): [B, 2, H, W, 3]."""
+    height, width = self.image_size
+    return h[:, self._trunks_width + self._maps_width:].reshape(-1, 2, height, width, 3)
+
+  def _pixel_logits(self, h):
+    """Per location bin [B, grid^2], the logit of `pixel_map`'s map at the cell of the
+    bin's centre pixel."""
+    images = self._images(h)
+    x = jnp.concatenate([images[:, 0], images[:, 1], images[:, 1] - images[:, 0]], -1)
+    for layer in self.pixel_head[:-1]:
+      x = nn.relu(layer(x))
+    cells = self.pixel_head[-1](x)[..., 0]                       # [B, H / 2, W / 2]
+    height, width = self.image_size
+    # The diagonal bins' centres: each grid row's centre row and each column's centre column.
+    centre = labels.location_centre(labels.Bins(location_grid=self.grid),
+                                    jnp.arange(self.grid) * (self.grid + 1), height, width)
+    rows = jnp.clip(((centre[:, 0] + 0.5) // 2).astype(jnp.int32), 0, cells.shape[1] - 1)
+    cols = jnp.clip(((centre[:, 1] + 0.5) // 2).astype(jnp.int32), 0, cells.shape[2] - 1)
+    return cells[:, rows][:, :, cols].reshape(cells.shape[0], -1)
+
   def _window(self, h, location):
     """Both images' g x g pixels [B, 2, g, g, 3] centred on each location bin's centre
     (moved inside the image at its edges); `h` has B rows or one for all B locations."""
     height, width = self.image_size
     g = self.glimpse
-    start = self._trunks_width + self._maps_width
-    images = h[:, start:].reshape(-1, 2, height, width, 3)
+    images = self._images(h)
     centre = labels.location_centre(labels.Bins(location_grid=self.grid), location,
                                     height, width)
     corner = jnp.round(centre - (g - 1) / 2).astype(jnp.int32)
@@ -361,12 +397,14 @@ class InverseModel(nn.Module):
 
   def location_logits(self, h):
     logits = self.location_head(h[:, :self.hidden])   # The trunk's part of h.
-    if not self.location_map:
-      return logits
-    cell_logits = self._cell_logits(self.map_head, h)
-    rows, cols = self._cells()
-    per_bin = cell_logits[:, rows][:, :, cols]           # [B, grid, grid]
-    return logits + per_bin.reshape(per_bin.shape[0], -1).astype(logits.dtype)
+    if self.location_map:
+      cell_logits = self._cell_logits(self.map_head, h)
+      rows, cols = self._cells()
+      per_bin = cell_logits[:, rows][:, :, cols]         # [B, grid, grid]
+      logits = logits + per_bin.reshape(per_bin.shape[0], -1).astype(logits.dtype)
+    if self.pixel_map:
+      logits = logits + self._pixel_logits(h).astype(logits.dtype)
+    return logits
 
   def angle_logits(self, h, location, features=None):
     """Angle logits [B, angles] given location bins [B] (`h`: B rows or one)."""
@@ -444,6 +482,7 @@ class ModelSpec:
   location_map: bool = False            # Location logits also from convolutions of the maps.
   goal_offset: bool = False             # Angle and length heads read the offset to a goal map.
   glimpse: int = 0                      # Angle and length heads read g x g pixels around p.
+  pixel_map: int = 0                    # Location logits also from convolutions of the pixels.
   forward_residual: bool = False        # The forward model predicts x_t+1 - x_t.
   conv1: str = 'direct'                 # conv1's implementation (`CONV1`).
 
@@ -459,6 +498,8 @@ class ModelSpec:
       raise ValueError(f'model.pool={self.pool!r}: choose one of {POOLS}')
     if self.conv1 not in CONV1:
       raise ValueError(f'model.conv1={self.conv1!r}: choose one of {CONV1}')
+    if self.pixel_map < 0:
+      raise ValueError(f'model.pixel_map={self.pixel_map}: channels, 0 (off) or more')
     if not 0 <= self.glimpse <= min(self.image_size):
       raise ValueError(f'model.glimpse={self.glimpse}: a window of 0 (off) to '
                        f'{min(self.image_size)} pixels (the image size)')
@@ -469,7 +510,7 @@ class ModelSpec:
     ranges); the optional fields keep their defaults where a run's config lacks them."""
     m, e = config.model, config.model.encoder
     optional = {k: m[k] for k in ('keypoints', 'local_heads', 'dropout', 'pool', 'split_trunk',
-                                  'location_map', 'goal_offset', 'glimpse', 'forward_residual',
+                                  'location_map', 'goal_offset', 'glimpse', 'pixel_map', 'forward_residual',
                                   'conv1')
                 if k in m}
     return cls(image_size=(int(config.render.height), int(config.render.width)),
@@ -521,7 +562,7 @@ class PokeModel(nn.Module):
                                 c.inverse_hidden, dtype, c.dropout,
                                 c.feature_map_shape if c.local_heads else (), c.location_grid,
                                 c.split_trunk, c.location_map, c.goal_offset, c.glimpse,
-                                c.image_size)
+                                c.image_size, c.pixel_map)
     self.forward_model = ForwardModel(c.forward_hidden, dtype, c.forward_residual)
 
   def encode_pair(self, before, after):
