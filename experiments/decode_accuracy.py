@@ -79,7 +79,7 @@ def decode_split(config, params, data: dict, views: str, batch: int = 64) -> dic
   end, u = stroke(centres[loc][poked], angle_c[poked], length_c[poked])
   true_end, _ = stroke(pixel, data['poke'][poked, 2], data['poke'][poked, 3])
   off = true_end - end
-  turn = np.degrees(np.abs(np.angle(np.exp(1j * (angle_c[poked] - data['poke'][poked, 2])))))
+  turn = _angle_deg(angle_c[poked], data['poke'][poked, 2])
   pixel_figures = {name: dict(mean=float(np.mean(e)), median=float(np.median(e)))
                    for name, e in (('location_px', error(centres[loc])),
                                    ('location_local_mean_px', error(local_mean)),
@@ -107,7 +107,12 @@ def _displacement_turn(data: dict) -> np.ndarray:
   moved = np.linalg.norm(shift, axis=-1) * data['object_mask']
   d = shift[np.arange(len(shift)), np.argmax(moved, -1)]
   heading = np.arctan2(d[:, 1], d[:, 0])
-  return np.degrees(np.abs(np.angle(np.exp(1j * (heading - data['poke'][:, 2])))))
+  return _angle_deg(heading, data['poke'][:, 2])
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+  """The angle (deg, 0 to 180) between directions `a` and `b` (rad)."""
+  return np.degrees(np.abs(np.angle(np.exp(1j * (a - b)))))
 
 
 def _pixels_per_metre(config) -> float:

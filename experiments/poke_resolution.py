@@ -66,7 +66,7 @@ METRICS = ('pose_error_deg', 'relative_location_error')
 def goal_pokes(world, physics, per_pool: int, seed: int) -> dict:
   """Up to `per_pool` `poked` goals (the module's docstring): the starts (a `CpuState`),
   their frames' distance maps [T, H, W], the goal pokes [T, 4] and their label pixels
-  [T, 2], the targets [T] and their goal positions [T, 3] and headings [T]."""
+  [T, 2], the targets [T] and their goal positions [T, 3] and quaternions [T, 4]."""
   cfg = world.config
   r = world.renderer
   radius = np.asarray(world.object_radius, np.float64)
@@ -123,23 +123,20 @@ def goal_pokes(world, physics, per_pool: int, seed: int) -> dict:
       if (tasks_lib.POKED_SHIFT[0] <= shift[j, slot] <= tasks_lib.POKED_SHIFT[1]
           and not np.any(shift[j][others] > tasks_lib.POKED_OTHERS)
           and lean[j] <= tasks_lib.POKED_TILT and np.all(np.abs(pos1[j, slot, :2]) <= limit)):
-        kept.append((rows[j], batch, start, j, distance[rows[j]], pokes[j], pixels[j], slot,
-                     pos1[j, slot], rotations.yaw_from_quat(quat[j])))
+        kept.append((_take(start, np.array([j])), distance[rows[j]], pokes[j], pixels[j],
+                     slot, pos1[j, slot], quat[j]))
       if len(kept) == per_pool:
         break
     if len(kept) == per_pool:
       break
   if not kept:
     raise ValueError(f'pool {world.pool}: no goal laid out')
-  starts = [_take(start, np.array([j])) for _, _, start, j, *_ in kept]
+  starts, distances, goal_pokes_, pixels, slots, goal_pos, goal_quat = zip(*kept)
   return dict(start=cpu_physics.CpuState(*(np.concatenate([getattr(s, f.name) for s in starts])
                                            for f in dataclasses.fields(starts[0]))),
-              distance=np.stack([e[4] for e in kept]),
-              poke=np.asarray([e[5] for e in kept], np.float64),
-              pixel=np.asarray([e[6] for e in kept], np.float32),
-              slot=np.asarray([e[7] for e in kept]),
-              goal_pos=np.stack([e[8] for e in kept]),
-              goal_yaw=np.asarray([e[9] for e in kept]))
+              distance=np.stack(distances), poke=np.asarray(goal_pokes_, np.float64),
+              pixel=np.asarray(pixels, np.float32), slot=np.asarray(slots),
+              goal_pos=np.stack(goal_pos), goal_quat=np.stack(goal_quat))
 
 
 def _take(state: cpu_physics.CpuState, rows: np.ndarray) -> cpu_physics.CpuState:
@@ -182,13 +179,13 @@ def variant_pokes(world, bins, goals, rng) -> tuple[dict, np.ndarray]:
 
 
 def scores(pos, quat, goals) -> dict:
-  """Pose error (deg, modulo 180) and relative location error [T] of the targets' final
-  positions [T, 3] and quaternions [T, 4], as `metrics.episode_metrics` scores them."""
-  yaw = rotations.yaw_from_quat(quat)
-  diff = np.mod(yaw - goals['goal_yaw'], np.pi)
+  """Pose error (deg, modulo 180: every target has a long axis) and relative location
+  error [T] of the targets' final positions [T, 3] and quaternions [T, 4], as
+  `metrics.episode_metrics` scores them."""
   initial = np.linalg.norm(goals['start_xy'] - goals['goal_pos'][:, :2], axis=-1)
   final = np.linalg.norm(pos[:, :2] - goals['goal_pos'][:, :2], axis=-1)
-  return dict(pose_error_deg=np.degrees(np.minimum(diff, np.pi - diff)),
+  return dict(pose_error_deg=metrics.heading_error_deg(quat, goals['goal_quat'],
+                                                       np.ones(len(quat), bool)),
               relative_location_error=final / np.maximum(initial, 1e-6))
 
 

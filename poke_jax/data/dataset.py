@@ -393,9 +393,10 @@ class PokeDataset(dataset_builder.FileReaderBuilder):
         work += [(turn, pool, ids[start:start + size], size)
                  for turn, start in enumerate(range(0, len(ids), size))]
     work.sort(key=lambda w: w[:2])
-    together = min(concurrent_pools(cfg), len({w[1] for w in work}) or 1)
+    busy = {pool: threading.Lock() for _, pool, _, _ in work}   # The pools with work.
+    together = min(concurrent_pools(cfg), len(busy) or 1)
     self.stats.concurrent_pools = together
-    spans, busy = [], {pool: threading.Lock() for pool in {w[1] for w in work}}
+    spans = []
 
     def simulate(pool, ids, size):
       with busy[pool]:

@@ -301,12 +301,7 @@ class InverseModel(nn.Module):
     for layer in self.pixel_head[:-1]:
       x = nn.relu(layer(x))
     cells = self.pixel_head[-1](x)[..., 0]                       # [B, H / 2, W / 2]
-    height, width = self.image_size
-    # The diagonal bins' centres: each grid row's centre row and each column's centre column.
-    centre = labels.location_centre(labels.Bins(location_grid=self.grid),
-                                    jnp.arange(self.grid) * (self.grid + 1), height, width)
-    rows = jnp.clip(((centre[:, 0] + 0.5) // 2).astype(jnp.int32), 0, cells.shape[1] - 1)
-    cols = jnp.clip(((centre[:, 1] + 0.5) // 2).astype(jnp.int32), 0, cells.shape[2] - 1)
+    rows, cols = self._cells(cells.shape[1:])
     return cells[:, rows][:, :, cols].reshape(cells.shape[0], -1)
 
   def _window(self, h, location):
@@ -331,9 +326,10 @@ class InverseModel(nn.Module):
       x = nn.relu(layer(x))
     return nn.relu(self.glimpse_net[-1](x.reshape(x.shape[0], -1)))
 
-  def _cells(self):
-    """The map row and column [grid] of each location grid row and column."""
-    mh, mw, _ = self.local_map
+  def _cells(self, shape=None):
+    """The row and column [grid] of each location grid row and column in a map of
+    `shape` (height, width; default the `local_map`): the cell of the bin's centre."""
+    mh, mw = self.local_map[:2] if shape is None else shape
     index = jnp.arange(self.grid)
     return (index * 2 + 1) * mh // (2 * self.grid), (index * 2 + 1) * mw // (2 * self.grid)
 
