@@ -312,7 +312,10 @@ for part in "$@"; do
       # $OUT/seeds_eval_extraN.json. Each run's metrics.jsonl and best.json to
       # $OUT/seeds_NAME_*, the log to $OUT/seeds.log, wall times to $OUT/seeds_times.txt,
       # the evaluation to $OUT/seeds_eval.json. Runs that finished in an earlier call on
-      # the same machine are kept.
+      # the same machine are kept. With SEEDS_DECODE=1, each trained run's decoded strokes
+      # on the validation pairs (experiments/decode_accuracy.py) go to
+      # $OUT/seeds_NAME_decode.jsonl; with SEEDS_EVALUATE=0 the part ends before the
+      # evaluation (a later call evaluates the runs).
       out=${OUT:-/tmp}; variant=${PIPELINE_VARIANT:-${VARIANT:-paper}}; pdir=/tmp/pipeline_$variant
       export JAX_COMPILATION_CACHE_DIR=/tmp/jax_cache
       if ! ls $pdir/data/poke_dataset/*/dataset_info.json > /dev/null 2>&1; then
@@ -341,7 +344,14 @@ for part in "$@"; do
         fi
         for f in metrics.jsonl best.json; do cp /tmp/seeds/$name/$f "$out/seeds_${name}_$f" 2>/dev/null; done
         [ -f /tmp/seeds/$name.done ] && trained=$trained${trained:+,}/tmp/seeds/$name
+        if [ "${SEEDS_DECODE:-0}" = 1 ] && [ -f /tmp/seeds/$name.done ]; then
+          [ -s /tmp/seeds/$name.decode.jsonl ] || python3 experiments/decode_accuracy.py --views none \
+            /tmp/seeds/$name > /tmp/seeds/$name.decode.jsonl 2> /tmp/seeds/$name.decode.log \
+            || echo "decode_accuracy $name exit $?" >> "$out/seeds_times.txt"
+          cp /tmp/seeds/$name.decode.jsonl "$out/seeds_${name}_decode.jsonl"
+        fi
       done
+      [ "${SEEDS_EVALUATE:-1}" = 0 ] && continue
       dirs=$dirs${dirs:+${trained:+,}}$trained
       [ -n "$dirs" ] || { echo "no run to evaluate" | tee -a "$out/seeds_times.txt"; continue; }
       start=$SECONDS
