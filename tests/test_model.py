@@ -317,7 +317,8 @@ def test_decoding_over_the_dihedral_views_is_equivariant():
     config.model.feature_dim = 0
     config.model.local_heads = True
     config.model.glimpse = 8           # Its windows move with the views too,
-    config.model.pixel_map = 4         # and the pixel map with them.
+    config.model.pixel_map = 4         # and the pixel map with them,
+    config.model.pixel_local = True    # its channels around the location too.
   model = networks.make_model(config)
   params = networks.init_params(model, jax.random.PRNGKey(3))
   rng = np.random.default_rng(0)     # Random images: no symmetric ties between bins.
@@ -488,12 +489,47 @@ def test_pixel_map_scores_each_bin_from_the_pixels_around_its_centre():
   dense_params = {k: v for k, v in params.items()}
   dense_params['inverse'] = {k: v for k, v in params['inverse'].items()
                              if not k.startswith('pixel_head')}
-  dense = without.apply({'params': dense_params}, h[:, :h.shape[1] - 2 * size * size * 3],
+  dense = without.apply({'params': dense_params}, h[:, :h.shape[1] - 2 * size * size * 3 - 400],
                         method=poke_model.PokeModel.location_logits)
   np.testing.assert_allclose(dense_and_map, dense + base.reshape(1, -1), rtol=1e-5, atol=1e-5)
   with config.unlocked():
     config.model.pixel_map = -1
   with pytest.raises(ValueError, match='model.pixel_map=-1'):
+    poke_model.ModelSpec.from_config(config)
+
+
+def test_pixel_local_gives_the_angle_and_length_heads_the_pixel_map_around_the_location():
+  """`model.pixel_local`: the angle and length heads also read the pixel map's channels,
+  averaged per location bin, in the 3 x 3 bins around the location: pixels changed in one
+  corner move the features of locations there and of none across the image, and the
+  option needs the pixel map."""
+  config, model, params = _tiny_with_local_heads(pixel_map=4, pixel_local=True)
+  rng = np.random.default_rng(3)
+  size = config.render.height
+  before, after = (rng.integers(0, 256, (1, size, size, 3), dtype=np.uint8) for _ in range(2))
+  changed = after.copy()
+  changed[:, :4, :4] = 255 - changed[:, :4, :4]     # The top-left corner's 4 x 4 pixels.
+  apply = _jitted_apply(model, params)
+  hidden = lambda b, a: apply(poke_model.PokeModel.inverse_hidden,
+                              *apply(poke_model.PokeModel.encode_pair, b, a), b, a)
+  window = lambda h, location: np.asarray(model.apply(
+      {'params': params}, h, location, method=lambda m, h, l: m.inverse._pixel_window(h, l)))
+  corner, far = jnp.array([0]), jnp.array([20 * 15 + 15])   # Bins (0, 0) and (15, 15).
+  h, h_changed = hidden(before, after), hidden(before, changed)
+  assert window(h, corner).shape == (1, 9 * 4)
+  assert not np.allclose(window(h, corner), window(h_changed, corner))
+  np.testing.assert_array_equal(window(h, far), window(h_changed, far))
+  # Bin (0, 0)'s window, clipped at the grid's edge, repeats its row and column 0.
+  per_bin = window(h, corner).reshape(3, 3, 4)
+  np.testing.assert_array_equal(per_bin[0], per_bin[1])
+  np.testing.assert_array_equal(per_bin[:, 0], per_bin[:, 1])
+  # The heads read the window: their logits at the corner move with it.
+  for method, args in ((poke_model.PokeModel.angle_logits, (corner,)),
+                       (poke_model.PokeModel.length_logits, (corner, jnp.array([3])))):
+    assert not np.allclose(apply(method, h, *args), apply(method, h_changed, *args))
+  with config.unlocked():
+    config.model.pixel_map = 0
+  with pytest.raises(ValueError, match='pixel_local needs model.pixel_map'):
     poke_model.ModelSpec.from_config(config)
 
 

@@ -210,6 +210,13 @@ class InverseModel(nn.Module):
   # experiments/results/poke_resolution.md), which the location bins resolve to 3.3 cm
   # and conv5's cells to about 11 cm. `hidden_state` then needs the images.
   pixel_map: int = 0
+  # With `pixel_map`: the angle and length heads also read the map's c hidden channels,
+  # averaged over each location bin's cells, in the 3 x 3 bins around the location: the
+  # pixels' motion there, on a path of their own. Without it the heads read only what the
+  # trunk learns, and with the location learnt by the pixel map the trunk can stay blind
+  # to it: in the `paper` variant one seed of two kept its angle and length heads at
+  # chance for 5,000 steps (experiments/results/pixel_map.md).
+  pixel_local: bool = False
 
   def setup(self):
     self.trunk = [nn.Dense(self.hidden, dtype=self.dtype), nn.Dense(self.hidden, dtype=self.dtype)]
@@ -262,7 +269,8 @@ class InverseModel(nn.Module):
     """The trunk's output [B, hidden] (then, with `split_trunk`, the heads' trunk's
     [B, hidden]; then, with `local_map`, both flattened maps; then, with `glimpse` or
     `pixel_map`, both images [B, H, W, 3] `before` and `after` flattened, scaled as the
-    encoder's input)."""
+    encoder's input; then, with `pixel_map`, its logit per location bin and, with
+    `pixel_local`, its channels per bin: `_pixel_parts`)."""
     pair = jnp.concatenate([x_t, x_next], -1)
     outputs = []
     for trunk in [self.trunk] + ([self.head_trunk] if self.split_trunk else []):
@@ -280,6 +288,8 @@ class InverseModel(nn.Module):
                          'before and after')
       pixels = lambda images: scaled_pixels(images, h.dtype).reshape(h.shape[0], -1)
       h = jnp.concatenate([h, pixels(before), pixels(after)], -1)
+    if self.pixel_map:
+      h = jnp.concatenate([h, self._pixel_parts(self._images(h)).astype(h.dtype)], -1)
     return h
 
   def _maps(self, h):
@@ -288,21 +298,53 @@ class InverseModel(nn.Module):
     start = self._trunks_width
     return h[:, start:start + self._maps_width].reshape(-1, 2, mh, mw, c)
 
+  @property
+  def _pixels_start(self) -> int:
+    """Where `pixel_map`'s parts start in `h`: after the trunks, the maps and the images."""
+    height, width = self.image_size
+    return self._trunks_width + self._maps_width + 2 * height * width * 3
+
   def _images(self, h):
     """Both images from `h` (with `glimpse` or `pixel_map`): [B, 2, H, W, 3]."""
     height, width = self.image_size
-    return h[:, self._trunks_width + self._maps_width:].reshape(-1, 2, height, width, 3)
+    start = self._trunks_width + self._maps_width
+    return h[:, start:self._pixels_start].reshape(-1, 2, height, width, 3)
 
-  def _pixel_logits(self, h):
-    """Per location bin [B, grid^2], the logit of `pixel_map`'s map at the cell of the
-    bin's centre pixel."""
-    images = self._images(h)
+  def _pixel_parts(self, images):
+    """From both images [B, 2, H, W, 3]: `pixel_map`'s map at half their resolution, read
+    at the cell of each location bin's centre pixel, [B, grid^2]; then, with
+    `pixel_local`, the map's hidden channels averaged over each bin's cells (an
+    antialiased resize to the grid), [B, grid^2 c]; flattened side by side."""
     x = jnp.concatenate([images[:, 0], images[:, 1], images[:, 1] - images[:, 0]], -1)
     for layer in self.pixel_head[:-1]:
       x = nn.relu(layer(x))
     cells = self.pixel_head[-1](x)[..., 0]                       # [B, H / 2, W / 2]
     rows, cols = self._cells(cells.shape[1:])
-    return cells[:, rows][:, :, cols].reshape(cells.shape[0], -1)
+    parts = [cells[:, rows][:, :, cols].reshape(cells.shape[0], -1)]
+    if self.pixel_local:
+      b, g = x.shape[0], self.grid
+      per_bin = jax.image.resize(x.astype(jnp.float32), (b, g, g, x.shape[-1]), 'linear',
+                                 antialias=True)
+      parts.append(per_bin.reshape(b, -1).astype(x.dtype))
+    return jnp.concatenate(parts, -1)
+
+  def _pixel_logits(self, h):
+    """Per location bin [B, grid^2], the logit of `pixel_map`'s map (`_pixel_parts`)."""
+    start = self._pixels_start
+    return h[:, start:start + self.grid ** 2]
+
+  def _pixel_window(self, h, location):
+    """`pixel_local`'s channels of the 3 x 3 bins around each location bin (clipped at the
+    grid's edges), flattened: [B, 9 c] (`h` has B rows or one for all B locations)."""
+    g, c = self.grid, self.pixel_map
+    start = self._pixels_start + g ** 2
+    per_bin = h[:, start:start + g * g * c].reshape(-1, g, g, c)
+    row, col = jnp.divmod(location, g)
+    offsets = jnp.arange(-1, 2)
+    rows = jnp.clip(row[:, None] + offsets, 0, g - 1)
+    cols = jnp.clip(col[:, None] + offsets, 0, g - 1)
+    window = _per_location(lambda m, r, k: m[r][:, k], per_bin, rows, cols)
+    return window.reshape(window.shape[0], -1)
 
   def _window(self, h, location):
     """Both images' g x g pixels [B, 2, g, g, 3] centred on each location bin's centre
@@ -368,7 +410,8 @@ class InverseModel(nn.Module):
   def location_features(self, h, location):
     """What the angle and length heads read about the location bins [B] besides the trunk
     and the bins: with `local_map` both maps around each location, with `goal_offset` the
-    offset to the goal map's soft-argmax, with `glimpse` the window's features; [B, F]
+    offset to the goal map's soft-argmax, with `glimpse` the window's features, with
+    `pixel_local` the pixel map's channels around it; [B, F]
     (F = 0 without them). `h` has B rows, or one row for B candidate locations of one
     pair (it is not repeated). Both heads read the same features of one location:
     computed once, they can be passed to `angle_logits` and `length_logits`."""
@@ -377,6 +420,8 @@ class InverseModel(nn.Module):
       parts.append(self._goal_offset(h, location).astype(h.dtype))
     if self.glimpse:
       parts.append(self._glimpse(h, location))
+    if self.pixel_local:
+      parts.append(self._pixel_window(h, location))
     if not parts:
       return jnp.zeros((location.shape[0], 0), h.dtype)
     return jnp.concatenate(parts, -1)
@@ -479,6 +524,7 @@ class ModelSpec:
   goal_offset: bool = False             # Angle and length heads read the offset to a goal map.
   glimpse: int = 0                      # Angle and length heads read g x g pixels around p.
   pixel_map: int = 0                    # Location logits also from convolutions of the pixels.
+  pixel_local: bool = False             # Angle and length heads read the pixel map around p.
   forward_residual: bool = False        # The forward model predicts x_t+1 - x_t.
   conv1: str = 'direct'                 # conv1's implementation (`CONV1`).
 
@@ -496,6 +542,8 @@ class ModelSpec:
       raise ValueError(f'model.conv1={self.conv1!r}: choose one of {CONV1}')
     if self.pixel_map < 0:
       raise ValueError(f'model.pixel_map={self.pixel_map}: channels, 0 (off) or more')
+    if self.pixel_local and not self.pixel_map:
+      raise ValueError('model.pixel_local needs model.pixel_map (the map it reads)')
     if not 0 <= self.glimpse <= min(self.image_size):
       raise ValueError(f'model.glimpse={self.glimpse}: a window of 0 (off) to '
                        f'{min(self.image_size)} pixels (the image size)')
@@ -506,7 +554,8 @@ class ModelSpec:
     ranges); the optional fields keep their defaults where a run's config lacks them."""
     m, e = config.model, config.model.encoder
     optional = {k: m[k] for k in ('keypoints', 'local_heads', 'dropout', 'pool', 'split_trunk',
-                                  'location_map', 'goal_offset', 'glimpse', 'pixel_map', 'forward_residual',
+                                  'location_map', 'goal_offset', 'glimpse', 'pixel_map',
+                                  'pixel_local', 'forward_residual',
                                   'conv1')
                 if k in m}
     return cls(image_size=(int(config.render.height), int(config.render.width)),
@@ -558,7 +607,7 @@ class PokeModel(nn.Module):
                                 c.inverse_hidden, dtype, c.dropout,
                                 c.feature_map_shape if c.local_heads else (), c.location_grid,
                                 c.split_trunk, c.location_map, c.goal_offset, c.glimpse,
-                                c.image_size, c.pixel_map)
+                                c.image_size, c.pixel_map, c.pixel_local)
     self.forward_model = ForwardModel(c.forward_hidden, dtype, c.forward_residual)
 
   def encode_pair(self, before, after):
