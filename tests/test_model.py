@@ -460,16 +460,24 @@ def test_one_hidden_state_serves_many_candidate_locations():
   assert not np.allclose(features[0], features[1])   # The features do depend on the location.
 
 
+def _with_a_changed_corner(seed, **fields):
+  """`_tiny_with_local_heads(**fields)` and random images before and after [1, H, W, 3],
+  with the after-image again with its top-left 4 x 4 pixels inverted."""
+  config, model, params = _tiny_with_local_heads(**fields)
+  rng = np.random.default_rng(seed)
+  size = config.render.height
+  before, after = (rng.integers(0, 256, (1, size, size, 3), dtype=np.uint8) for _ in range(2))
+  changed = after.copy()
+  changed[:, :4, :4] = 255 - changed[:, :4, :4]
+  return config, model, params, (before, after, changed)
+
+
 def test_pixel_map_scores_each_bin_from_the_pixels_around_its_centre():
   """`model.pixel_map`: each location bin's logit gains the value of a half-resolution map
   of convolutions over both images at the bin centre's cell, so that changing pixels in
   one corner moves the logits of the bins there and of no bin across the image."""
-  config, model, params = _tiny_with_local_heads(pixel_map=4)
-  rng = np.random.default_rng(2)
+  config, model, params, (before, after, changed) = _with_a_changed_corner(2, pixel_map=4)
   size = config.render.height
-  before, after = (rng.integers(0, 256, (1, size, size, 3), dtype=np.uint8) for _ in range(2))
-  changed = after.copy()
-  changed[:, :4, :4] = 255 - changed[:, :4, :4]     # The top-left corner's 4 x 4 pixels.
   apply = _jitted_apply(model, params)
   pixel_logits = lambda b, a: np.asarray(model.apply(
       {'params': params}, apply(poke_model.PokeModel.inverse_hidden,
@@ -503,12 +511,8 @@ def test_pixel_local_gives_the_angle_and_length_heads_the_pixel_map_around_the_l
   averaged per location bin, in the 3 x 3 bins around the location: pixels changed in one
   corner move the features of locations there and of none across the image, and the
   option needs the pixel map."""
-  config, model, params = _tiny_with_local_heads(pixel_map=4, pixel_local=True)
-  rng = np.random.default_rng(3)
-  size = config.render.height
-  before, after = (rng.integers(0, 256, (1, size, size, 3), dtype=np.uint8) for _ in range(2))
-  changed = after.copy()
-  changed[:, :4, :4] = 255 - changed[:, :4, :4]     # The top-left corner's 4 x 4 pixels.
+  config, model, params, (before, after, changed) = _with_a_changed_corner(
+      3, pixel_map=4, pixel_local=True)
   apply = _jitted_apply(model, params)
   hidden = lambda b, a: apply(poke_model.PokeModel.inverse_hidden,
                               *apply(poke_model.PokeModel.encode_pair, b, a), b, a)
