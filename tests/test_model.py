@@ -438,7 +438,8 @@ def test_one_hidden_state_serves_many_candidate_locations():
   """The angle and length heads read one pair's `h` (one row) for B candidate locations
   as they read B repeated rows, and the location features computed once (passed to both
   heads) are those each head computes alone."""
-  config, model, params = _tiny_with_local_heads(glimpse=8, goal_offset=True)
+  config, model, params = _tiny_with_local_heads(glimpse=8, goal_offset=True, pixel_map=4,
+                                                 pixel_local=True)
   rng = np.random.default_rng(1)
   size = config.render.height
   before, after = (rng.integers(0, 256, (1, size, size, 3), dtype=np.uint8) for _ in range(2))
@@ -497,7 +498,8 @@ def test_pixel_map_scores_each_bin_from_the_pixels_around_its_centre():
   dense_params = {k: v for k, v in params.items()}
   dense_params['inverse'] = {k: v for k, v in params['inverse'].items()
                              if not k.startswith('pixel_head')}
-  dense = without.apply({'params': dense_params}, h[:, :h.shape[1] - 2 * size * size * 3 - 400],
+  dense_width = h.shape[1] - 2 * size * size * 3 - config.data.location_grid ** 2
+  dense = without.apply({'params': dense_params}, h[:, :dense_width],
                         method=poke_model.PokeModel.location_logits)
   np.testing.assert_allclose(dense_and_map, dense + base.reshape(1, -1), rtol=1e-5, atol=1e-5)
   with config.unlocked():
@@ -507,30 +509,50 @@ def test_pixel_map_scores_each_bin_from_the_pixels_around_its_centre():
 
 
 def test_pixel_local_gives_the_angle_and_length_heads_the_pixel_map_around_the_location():
-  """`model.pixel_local`: the angle and length heads also read the pixel map's channels,
-  averaged per location bin, in the 3 x 3 bins around the location: pixels changed in one
-  corner move the features of locations there and of none across the image, and the
+  """`model.pixel_local`: the angle and length heads also read the pixel map's hidden
+  channels resized to the location grid, in the 3 x 3 bins around the location (clipped
+  at the grid's edges): the window holds exactly those values, pixels changed in one
+  corner move it there and not across the image, the heads' logits depend on it, and the
   option needs the pixel map."""
   config, model, params, (before, after, changed) = _with_a_changed_corner(
       3, pixel_map=4, pixel_local=True)
+  g, c = config.data.location_grid, 4
   apply = _jitted_apply(model, params)
   hidden = lambda b, a: apply(poke_model.PokeModel.inverse_hidden,
                               *apply(poke_model.PokeModel.encode_pair, b, a), b, a)
   window = lambda h, location: np.asarray(model.apply(
       {'params': params}, h, location, method=lambda m, h, l: m.inverse._pixel_window(h, l)))
-  corner, far = jnp.array([0]), jnp.array([20 * 15 + 15])   # Bins (0, 0) and (15, 15).
+
+  def per_bin(b, a):
+    """The pixel map's hidden channels on the grid, [g, g, c], from its own layers."""
+    def fn(m, b, a):
+      scaled = lambda images: poke_model.scaled_pixels(images, jnp.float32)
+      x = jnp.concatenate([scaled(b), scaled(a), scaled(a) - scaled(b)], -1)
+      for layer in m.inverse.pixel_head[:-1]:
+        x = nn.relu(layer(x))
+      return jax.image.resize(x, (1, g, g, c), 'linear', antialias=True)[0]
+    return np.asarray(model.apply({'params': params}, b, a, method=fn))
+
+  corner, middle, far = jnp.array([0]), jnp.array([g * 10 + 5]), jnp.array([g * 15 + 15])
   h, h_changed = hidden(before, after), hidden(before, changed)
-  assert window(h, corner).shape == (1, 9 * 4)
+  expected = per_bin(before, after)
+  np.testing.assert_allclose(window(h, middle).reshape(3, 3, c), expected[9:12, 4:7],
+                             rtol=1e-5, atol=1e-6)
+  np.testing.assert_allclose(window(h, corner).reshape(3, 3, c),
+                             expected[[0, 0, 1]][:, [0, 0, 1]], rtol=1e-5, atol=1e-6)
   assert not np.allclose(window(h, corner), window(h_changed, corner))
   np.testing.assert_array_equal(window(h, far), window(h_changed, far))
-  # Bin (0, 0)'s window, clipped at the grid's edge, repeats its row and column 0.
-  per_bin = window(h, corner).reshape(3, 3, 4)
-  np.testing.assert_array_equal(per_bin[0], per_bin[1])
-  np.testing.assert_array_equal(per_bin[:, 0], per_bin[:, 1])
-  # The heads read the window: their logits at the corner move with it.
+  # The location's features end with the window, and the heads read it: the same
+  # features but for those 9 c columns, taken from the changed pair, change both heads'
+  # logits.
+  features = apply(poke_model.PokeModel.location_features, h, corner)
+  np.testing.assert_allclose(features[:, -9 * c:], window(h, corner), rtol=1e-6)
+  moved = np.asarray(features).copy()
+  moved[:, -9 * c:] = window(h_changed, corner)
   for method, args in ((poke_model.PokeModel.angle_logits, (corner,)),
                        (poke_model.PokeModel.length_logits, (corner, jnp.array([3])))):
-    assert not np.allclose(apply(method, h, *args), apply(method, h_changed, *args))
+    assert not np.allclose(apply(method, h, *args, features),
+                           apply(method, h, *args, jnp.asarray(moved)))
   with config.unlocked():
     config.model.pixel_map = 0
   with pytest.raises(ValueError, match='pixel_local needs model.pixel_map'):

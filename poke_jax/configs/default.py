@@ -140,7 +140,7 @@ def model_config() -> ml_collections.ConfigDict:
       # convolutions of c channels over both images' pixels and their difference (0: off).
       pixel_map=0,
       # True (needs pixel_map): the angle and length heads also read the pixel map's
-      # channels, averaged per location bin, in the 3 x 3 bins around the location.
+      # channels, resized to the location grid, in the 3 x 3 bins around the location.
       pixel_local=False,
       forward_hidden=1024,
       # True: the forward model predicts the change of the features, x_t+1 = x_t + f(x_t,

@@ -211,7 +211,7 @@ class InverseModel(nn.Module):
   # and conv5's cells to about 11 cm. `hidden_state` then needs the images.
   pixel_map: int = 0
   # With `pixel_map`: the angle and length heads also read the map's c hidden channels,
-  # averaged over each location bin's cells, in the 3 x 3 bins around the location: the
+  # resized to the location grid, in the 3 x 3 bins around the location: the
   # pixels' motion there, on a path of their own. Without it the heads read only what the
   # trunk learns, and with the location learnt by the pixel map the trunk can stay blind
   # to it: in the `paper` variant one seed of two kept its angle and length heads at
@@ -313,8 +313,9 @@ class InverseModel(nn.Module):
   def _pixel_parts(self, images):
     """From both images [B, 2, H, W, 3]: `pixel_map`'s map at half their resolution, read
     at the cell of each location bin's centre pixel, [B, grid^2]; then, with
-    `pixel_local`, the map's hidden channels averaged over each bin's cells (an
-    antialiased resize to the grid), [B, grid^2 c]; flattened side by side."""
+    `pixel_local`, the map's hidden channels resized to the grid (linear and
+    antialiased: where the map is the larger, each bin's value is a weighted mean of the
+    cells within about a bin of its centre), [B, grid^2 c]; flattened side by side."""
     x = jnp.concatenate([images[:, 0], images[:, 1], images[:, 1] - images[:, 0]], -1)
     for layer in self.pixel_head[:-1]:
       x = nn.relu(layer(x))
