@@ -171,6 +171,12 @@ def _per_location(fn, rows: jax.Array, *per_location: jax.Array) -> jax.Array:
   return jax.vmap(fn)(rows, *per_location)
 
 
+def _around(index: jax.Array, size: int) -> jax.Array:
+  """The indices [B, 3] of a map's cells index - 1, index and index + 1 along an axis of
+  `size` cells, for indices [B], clipped into the map (the edge cell repeats)."""
+  return jnp.clip(index[:, None] + jnp.arange(-1, 2), 0, size - 1)
+
+
 class InverseModel(nn.Module):
   """Predicts (location, angle, length) bin logits from two feature vectors."""
   num_locations: int = 400
@@ -341,10 +347,7 @@ class InverseModel(nn.Module):
     start = self._pixels_start + g ** 2
     per_bin = h[:, start:start + g * g * c].reshape(-1, g, g, c)
     row, col = jnp.divmod(location, g)
-    offsets = jnp.arange(-1, 2)
-    rows = jnp.clip(row[:, None] + offsets, 0, g - 1)
-    cols = jnp.clip(col[:, None] + offsets, 0, g - 1)
-    window = _per_location(lambda m, r, k: m[r][:, k], per_bin, rows, cols)
+    window = _per_location(lambda m, r, k: m[r][:, k], per_bin, _around(row, g), _around(col, g))
     return window.reshape(window.shape[0], -1)
 
   def _window(self, h, location):
@@ -380,13 +383,10 @@ class InverseModel(nn.Module):
     """Both maps' 3 x 3 cells around each location bin's cell, flattened: [B, 18 C] (`h`
     has B rows or one for all B locations)."""
     mh, mw, _ = self.local_map
-    maps = self._maps(h)
     row, col = jnp.divmod(location, self.grid)
     cell_rows, cell_cols = self._cells()
-    offsets = jnp.arange(-1, 2)
-    rows = jnp.clip(cell_rows[row][:, None] + offsets, 0, mh - 1)
-    cols = jnp.clip(cell_cols[col][:, None] + offsets, 0, mw - 1)
-    window = _per_location(lambda m, r, k: m[:, r][:, :, k], maps, rows, cols)
+    rows, cols = _around(cell_rows[row], mh), _around(cell_cols[col], mw)
+    window = _per_location(lambda m, r, k: m[:, r][:, :, k], self._maps(h), rows, cols)
     return window.reshape(window.shape[0], -1)
 
   def _cell_logits(self, layers, h):
