@@ -297,8 +297,9 @@ for part in "$@"; do
       cp $dir/eval/metrics.json "$out/pipeline_eval.json" 2>/dev/null
       # The trained model's decoded strokes against the validation pairs' own
       # (experiments/results/poke_resolution.md), while its checkpoint is here.
-      python3 experiments/decode_accuracy.py --views none $dir > "$out/pipeline_decode.jsonl" \
-        2> "$out/pipeline_decode.log" || echo "decode_accuracy exit $?" >> "$out/pipeline_times.txt"
+      # (MJX prints a line on stdout when warp-lang is missing: only the JSON lines are kept.)
+      python3 experiments/decode_accuracy.py --views none $dir 2> "$out/pipeline_decode.log" \
+        | grep '^{' > "$out/pipeline_decode.jsonl" || echo "decode_accuracy exit $?" >> "$out/pipeline_times.txt"
       filter < "$out/pipeline.log" | tail -40;;
     seeds) # On the pipeline part's dataset and flags: the runs of $SEED_RUNS (default
       # "inverse_s0 joint_s1 inverse_s1"; MODEL_sSEED, MODEL joint or inverse, the latter
@@ -346,7 +347,7 @@ for part in "$@"; do
         [ -f /tmp/seeds/$name.done ] && trained=$trained${trained:+,}/tmp/seeds/$name
         if [ "${SEEDS_DECODE:-0}" = 1 ] && [ -f /tmp/seeds/$name.done ]; then
           [ -s /tmp/seeds/$name.decode.jsonl ] || python3 experiments/decode_accuracy.py --views none \
-            /tmp/seeds/$name > /tmp/seeds/$name.decode.jsonl 2> /tmp/seeds/$name.decode.log \
+            /tmp/seeds/$name 2> /tmp/seeds/$name.decode.log | grep '^{' > /tmp/seeds/$name.decode.jsonl \
             || echo "decode_accuracy $name exit $?" >> "$out/seeds_times.txt"
           cp /tmp/seeds/$name.decode.jsonl "$out/seeds_${name}_decode.jsonl"
         fi
