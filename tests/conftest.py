@@ -94,6 +94,18 @@ def fns(world):
   return batched.jitted(world)
 
 
+@pytest.fixture
+def warp_cpu_kernels():
+  """MuJoCo Warp's kernels built for the CPU at clang's -O0 while a test runs. The tests
+  check what the kernels compute (against MJX's JAX kernels), not how fast they run; at
+  Warp's default -O2 for the CPU their first build takes about 56 s of an 85 s test on
+  this 2-core machine, at -O0 about 30 s."""
+  import warp  # pylint: disable=g-import-not-at-top
+  level, warp.config.optimization_level = warp.config.optimization_level, 0
+  yield
+  warp.config.optimization_level = level
+
+
 @pytest.fixture(scope='session')
 def tiny_dataset(tmp_path_factory):
   """(config, data_dir, summary) of a tiny dataset generated with the C engine."""

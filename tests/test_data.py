@@ -112,6 +112,7 @@ def test_backends_agree(world, fns):
   _assert_same_motion(np.concatenate(moved_mjx), np.concatenate(moved_c))
 
 
+@pytest.mark.usefixtures('warp_cpu_kernels')
 def test_warp_kernels_agree_with_jax_kernels(fns, tiny_config):
   """MJX's Warp implementation (run here on the CPU) against its JAX one: the same scenes
   (settled by each) and pokes, the same criterion as the two backends'."""

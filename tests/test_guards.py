@@ -175,20 +175,23 @@ def test_a_full_disk_leaves_no_partial_dataset(tmp_path, monkeypatch):
 
 def test_resuming_with_another_config_is_refused_unless_asked(tiny_dataset, tmp_path):
   _, data_dir, _ = tiny_dataset
-  trainer.train_and_evaluate(tiny_train_config(data_dir, num_steps=4), tmp_path)
+  # The first run's config is the tiny one, whose training step the other tests compile.
+  config = tiny_train_config(data_dir)
+  assert config.train.num_steps == 6
+  trainer.train_and_evaluate(config, tmp_path)
   written = (tmp_path / 'config.json').read_text()
-  other = tiny_train_config(data_dir, num_steps=6, learning_rate=5e-4)
+  other = tiny_train_config(data_dir, num_steps=8, learning_rate=5e-4)
   with pytest.raises(ValueError, match=r"another config \(train.learning_rate 0.001 -> 0.0005, "
-                                       r"train.num_steps 4 -> 6\)"):
+                                       r"train.num_steps 6 -> 8\)"):
     trainer.train_and_evaluate(other, tmp_path)
   assert (tmp_path / 'config.json').read_text() == written
   with other.unlocked():
     other.train.resume_with_changes = True
-  assert trainer.train_and_evaluate(other, tmp_path)['step'] == 6
+  assert trainer.train_and_evaluate(other, tmp_path)['step'] == 8
   [record] = [json.loads(l) for l in (tmp_path / trainer.CHANGES_FILE).read_text().splitlines()]
-  assert record == dict(step=4, changes={'train.learning_rate': [0.001, 0.0005],
-                                         'train.num_steps': [4, 6]})
-  assert json.loads((tmp_path / 'config.json').read_text())['train']['num_steps'] == 6
+  assert record == dict(step=6, changes={'train.learning_rate': [0.001, 0.0005],
+                                         'train.num_steps': [6, 8]})
+  assert json.loads((tmp_path / 'config.json').read_text())['train']['num_steps'] == 8
 
 
 def test_a_run_older_than_a_config_field_resumes_as_it_was_trained(tmp_path):

@@ -336,6 +336,7 @@ def test_poked_goals_are_where_a_poke_left_the_target(eval_config):
 
 
 @pytest.mark.slow
+@pytest.mark.usefixtures('warp_cpu_kernels')
 def test_episodes_on_warp_kernels_agree_with_jax_kernels(eval_config):
   """The closed loop on MuJoCo Warp's kernels (`eval.mjx_impl`, run here on the CPU): the
   same tasks, the same greedy episodes within float rounding, the oracle reaching its goals;
