@@ -102,16 +102,22 @@ def test_jittered_layout_moves_each_object_a_little(world, rollout):
   assert not bool(world.jittered_layout(tipped, jax.random.key(3), radius, turn)[2])
 
 
-def test_poke_or_place_is_the_poke_or_the_placement(world, fns, rollout):
+def test_poke_or_place_is_the_poke_or_the_placement(tiny_config, fns, rollout):
   """One loop of physics steps for both: the worlds placed again end as `place_batch`
   leaves them, the others as `poke_batch` does, each world taking its own steps (up to the
-  rounding of two compiled programs: 10 um, 0.1 mm/s, far below the rest speed)."""
+  rounding of two compiled programs: 10 um, 0.1 mm/s, far below the rest speed). The loop
+  checks for busy worlds every 3 steps (`sim.steps_per_check`), `fns`' every step: how
+  often a batch checks changes no world's steps."""
+  config = tiny_config.copy_and_resolve_references()
+  with config.unlocked():
+    config.sim.steps_per_check = 3
+  world = world_lib.PokeWorld(config.sim, config.render)
   state, action, after = rollout
   place = np.arange(BATCH) % 3 == 0
   keys = jax.random.split(jax.random.key(4), BATCH)
   xy, yaw, _ = jax.vmap(lambda q, k: world.jittered_layout(q, k, 0.02, 0.5))(
       state.data.qpos, keys)
-  both = fns['poke_or_place'](state, action, jnp.asarray(place), xy, yaw)
+  both = jax.jit(world.poke_or_place_batch)(state, action, jnp.asarray(place), xy, yaw)
   placed = fns['place'](state.object_mask, xy, yaw)
   for name, tol in (('qpos', 1e-5), ('qvel', 1e-4)):
     want = np.where(place[:, None], getattr(placed.data, name), getattr(after.data, name))

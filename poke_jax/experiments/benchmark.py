@@ -7,9 +7,13 @@ world: physics steps/s (MJX steps of all worlds in a batch, inside `jit(vmap(pok
 pokes/s, and rendered images/s (`jit(vmap(render))`), on whatever device JAX picked.
 data: dataset-synthesis pairs/s including both images and labels (`Collector.episodes`,
 no disk writes), for each physics backend at 64x64 and 227x227 (`--backends`, `--sizes`),
-and where its physics goes: the world-steps per pair that the batches compute and the
-share of them that a world needed (`collect.StepCount`; MJX steps a whole batch until its
-slowest world rests).
+and where its time goes: the seconds of the timed batches spent in physics (resets, pokes,
+placements), rendering and poke sampling, each call waited for, and the rest (the host's
+labels and copies); the world-steps per pair that the batches compute and the share of
+them that a world needed (`collect.StepCount`; MJX steps a whole batch until its slowest
+world rests); the physics' milliseconds per step of the whole batch, and for MJX those of
+its step alone (`mjx.step` on the batch in a loop of 50, no holding of finished worlds):
+the gap is the loop's own cost.
 train: training samples/s and model FLOPs utilization of `train_step`.
 write: TFDS writes of dataset pairs/s (`--batch` canned pairs of each `--sizes` image
 size through the dataset builder, no physics): what `generate` adds to synthesis.
@@ -21,6 +25,7 @@ Compile time is reported separately and excluded from the rates.
 
 from __future__ import annotations
 
+import collections
 import functools
 import time
 
@@ -83,6 +88,37 @@ def benchmark_world(config, batch: int, repeats: int, pool: int = 0) -> dict[str
   }
 
 
+class _Phases:
+  """Wall seconds of the calls that `wrap` wraps, by phase, each call waited for."""
+
+  def __init__(self):
+    self.seconds = collections.Counter()
+    self.on = False
+    self._depth = 0   # A wrapped call inside another counts in the outer one's phase.
+
+  def wrap(self, phase: str, fn):
+    def timed(*args, **kwargs):
+      start = time.perf_counter()
+      self._depth += 1
+      try:
+        out = jax.block_until_ready(fn(*args, **kwargs))
+      finally:
+        self._depth -= 1
+      if self.on and not self._depth:
+        self.seconds[phase] += time.perf_counter() - start
+      return out
+    return timed
+
+
+def _step_alone_ms(world, state, steps: int = 50) -> float:
+  """Milliseconds per `mjx.step` of a whole batch (`state`, after a reset), stepped `steps`
+  times in one jitted loop with nothing else: the physics' floor."""
+  loop = jax.jit(lambda d: jax.lax.fori_loop(0, steps, lambda _, d: world._step_batch(d), d))  # pylint: disable=protected-access
+  jax.block_until_ready(loop(state.data))
+  _, seconds = _timed(loop, state.data)
+  return 1e3 * seconds / steps
+
+
 def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) -> dict:
   """Times `Collector.episodes` (physics, rendering, sampling, labels) on pool 0."""
   from poke_jax.data import collect  # pylint: disable=g-import-not-at-top
@@ -90,6 +126,12 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
   with config.unlocked():
     config.render.height = config.render.width = size
   collector = collect.Collector(config, 0, backend)
+  phases = _Phases()
+  physics = collector.backend
+  for name in ('reset', 'poke', 'place'):
+    setattr(physics, name, phases.wrap('physics', getattr(physics, name)))
+  collector._render = phases.wrap('render', collector._render)  # pylint: disable=protected-access
+  collector._sample = phases.wrap('sample', collector._sample)  # pylint: disable=protected-access
   pokes = config.data.pokes_per_episode
   pools = world_lib.num_pools(config.sim)
   ids = lambda r: pools * (np.arange(batch) + r * batch)   # Episodes of pool 0.
@@ -97,17 +139,29 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
   for _ in collector.episodes(ids(0)):
     pass
   first = time.perf_counter() - start
+  stepped_first = physics.steps.stepped
+  phases.on = True
   start, pairs = time.perf_counter(), 0
   for r in range(1, repeats + 1):
     for _ in collector.episodes(ids(r)):
       pairs += 1
   seconds = time.perf_counter() - start
-  impl = {'mjx_impl': collector.world.impl} if backend == 'mjx' else {}
-  steps = collector.backend.steps
-  return {'backend': backend, **impl, 'image': f'{size}x{size}', 'episodes per batch': batch,
-          'first batch s incl. compile': first, 'pairs_per_s': pairs / seconds,
-          'world-steps per pair': steps.stepped / ((repeats + 1) * batch * pokes),
-          'of them needed %': 100 * steps.share()}
+  phases.on = False
+  steps, timed = physics.steps, phases.seconds
+  results = {
+      'backend': backend, 'image': f'{size}x{size}', 'episodes per batch': batch,
+      'first batch s incl. compile': first, 'pairs_per_s': pairs / seconds,
+      'world-steps per pair': steps.stepped / ((repeats + 1) * batch * pokes),
+      'of them needed %': 100 * steps.share(),
+      'physics s': timed['physics'], 'render s': timed['render'], 'sample s': timed['sample'],
+      'other s': seconds - sum(timed.values()),
+      'physics ms per batch step': 1e3 * timed['physics'] * batch / max(
+          steps.stepped - stepped_first, 1)}
+  if backend == 'mjx':
+    state = physics.reset(jax.random.split(jax.random.key(1), len(ids(0))))
+    results.update(mjx_impl=collector.world.impl,
+                   **{'step alone ms': _step_alone_ms(collector.world, state)})
+  return results
 
 
 def benchmark_write(config, size: int, pairs: int) -> dict:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 import ml_collections
+import mujoco
 import numpy as np
 from flax import struct
 from mujoco import mjx
@@ -68,6 +69,27 @@ def centre_of_mass(origin, quat, offset, xp=np):
   w, v = quat[..., :1], quat[..., 1:]
   t = 2 * xp.cross(v, offset)
   return origin + offset + w * t + xp.cross(v, t)
+
+
+# The fields of MJX's `Data` that a step reads (MuJoCo's integration state,
+# mjSTATE_INTEGRATION): a step recomputes every other field from them. Holding a finished
+# world of a batch means holding these; its other fields may then be those of a step from
+# its held state, which `PokeWorld`'s loops recompute (`mjx.kinematics`) where they end.
+# MuJoCo Warp's sleeping islands would add state of their own; `PokeWorld` checks that its
+# model leaves sleeping off.
+STATE_FIELDS = ('time', 'qpos', 'qvel', 'act', 'history', 'qacc_warmstart', 'plugin_state',
+                'ctrl', 'qfrc_applied', 'xfrc_applied', 'eq_active', 'mocap_pos',
+                'mocap_quat', 'userdata')
+# The fields that `PokeWorld._pin` sets.
+PIN_FIELDS = ('qpos', 'qvel', 'ctrl', 'xfrc_applied')
+
+
+def where_fields(cond, a, b, fields):
+  """`b` with its `fields` (names of an MJX `Data`'s fields) taken from `a` where `cond`
+  [B] holds, world by world: selecting only what a change touches, instead of the whole
+  `Data` (tens of kilobytes a world with Warp's buffers), reads and writes a small fraction
+  of the memory each physics step."""
+  return b.replace(**{f: where(cond, getattr(a, f), getattr(b, f)) for f in fields})
 
 
 # MuJoCo's bound on a sound position or velocity (mjMAXVAL): its own checks call a state
@@ -145,7 +167,12 @@ class PokeWorld:
     self.mj_model = scene.build_model(self.object_names, scene.assets_path(sim),
                                       sim.max_geom_pairs)
     m = self.mj_model
+    if m.opt.enableflags & mujoco.mjtEnableBit.mjENBL_SLEEP:
+      raise ValueError('the arena enables sleeping islands, whose state `STATE_FIELDS` '
+                       'does not hold: remove the sleep flag from its <option>')
     self.mjx_model = mjx_impl.put_model(m, impl)
+    self.steps_per_check = sim.get('steps_per_check', 0) or (
+        8 if jax.default_backend() == 'gpu' else 1)
     # MJX's step over a batch, jitted: the settling and poke loops share its trace (seconds
     # of tracing each) wherever their batches have one shape.
     self._step_batch = jax.jit(self._batch_fn(mjx.step))
@@ -279,15 +306,26 @@ class PokeWorld:
     sets the controls before each step. Returns the data and the steps [B] each took."""
     step = self._step_batch
     # A batch of one stops when its world does (and under an outer vmap, JAX's while-loop
-    # batching holds finished worlds itself): no second select over the whole state.
+    # batching holds finished worlds itself): no select of its state, a check every step.
     hold = data.qpos.shape[0] > 1
+    # Each check whether a world is busy waits for the device (a GPU idles while the host
+    # launches the next step's kernels): a batch checks every `steps_per_check` steps,
+    # its finished worlds held meanwhile, which changes no world's physics.
+    per_check = self.steps_per_check if hold else 1
 
-    def body(carry):
+    def one_step(carry):
       d, steps, active = carry
       stepped = step(drive(d, steps))
-      d = self._where(active, stepped, d) if hold else stepped
+      # A finished world keeps its state (`STATE_FIELDS`); its other fields are those of
+      # a step from it, recomputed where the loop ends (`_kinematics`).
+      d = where_fields(active, stepped, d, STATE_FIELDS) if hold else stepped
       steps = steps + active.astype(steps.dtype)
       return d, steps, busy(d, steps)
+
+    def body(carry):
+      if per_check == 1:
+        return one_step(carry)
+      return jax.lax.fori_loop(0, per_check, lambda _, c: one_step(c), carry)
 
     steps = jnp.zeros(data.qpos.shape[0], jnp.int32)
     data, steps, _ = jax.lax.while_loop(lambda c: jnp.any(c[2]), body,
@@ -366,7 +404,7 @@ class PokeWorld:
       return (i <= n) | self._settling(d, mask, i - n)
 
     def drive(d, i):
-      d = self._where(driven(i == n), self._pin(d, mask, retract), d)
+      d = where_fields(driven(i == n), self._pin(d, mask, retract), d, PIN_FIELDS)
       target = jnp.take_along_axis(targets, jnp.minimum(i, n - 1)[:, None, None], 1)[:, 0]
       return d.replace(ctrl=jnp.where(driven(i < n)[:, None], target.astype(d.ctrl.dtype),
                                       d.ctrl))
