@@ -3,7 +3,9 @@
 #   bash experiments/device_bench.sh PART...
 # Parts: train (train-step benchmark, paper and default), eval (greedy episodes, batch
 # 1024), world (MJX physics and renderer, batch 4096, pool 0), data (synthesis pairs/s at
-# 64 px: mjx with 8192 worlds, or each of $WORLDS, mujoco on all cores with 1024), data227 (both at 227 px),
+# 64 px: mjx with 8192 worlds, or each of $WORLDS, checking for busy worlds every
+# sim.steps_per_check steps of each of $CHECKS, default 0; then, unless C_ENGINE=0,
+# mujoco on all cores with 1024), data227 (both at 227 px),
 # generate ($PAIRS, default 100K, pokes, mjx backend, 8192 worlds a batch, into /tmp/gen; with
 # GENERATE_TWICE=1 again into /tmp/gen2 with warm caches),
 # scale (issue 6, on a kind with several GPUs: paper training samples/s and mjx synthesis
@@ -60,9 +62,12 @@ for part in "$@"; do
         && bench --only eval --batch 1024 --repeats 2 --config.eval.mjx_impl=warp;;
     world) bench --only world --batch 4096 --pool 0;;
     data) for worlds in ${WORLDS:-8192}; do
-        bench --only data --batch $worlds --repeats 1 --backends mjx --sizes 64
+        for check in ${CHECKS:-0}; do   # sim.steps_per_check (0: the device's default)
+          bench --only data --batch $worlds --repeats 1 --backends mjx --sizes 64 \
+            --config.sim.steps_per_check=$check
+        done
       done
-      bench --only data --batch 1024 --repeats 1 --backends mujoco --sizes 64;;
+      [ "${C_ENGINE:-1}" = 1 ] && bench --only data --batch 1024 --repeats 1 --backends mujoco --sizes 64;;
     data227) bench --only data --batch 1024 --repeats 1 --backends mjx,mujoco --sizes 227;;
     scale) gpus=$(nvidia-smi -L | wc -l)
       for n in 1 2 4 8; do
