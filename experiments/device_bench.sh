@@ -4,7 +4,7 @@
 # Parts: train (train-step benchmark, paper and default), eval (greedy episodes, batch
 # 1024), world (MJX physics and renderer, batch 4096, pool 0), data (synthesis pairs/s at
 # 64 px: mjx with 8192 worlds, or each of $WORLDS, checking for busy worlds every
-# sim.steps_per_check steps of each of $CHECKS, default 0; then, unless C_ENGINE=0,
+# sim.steps_per_check steps of each of $CHECKS, default 1; then, unless C_ENGINE=0,
 # mujoco on all cores with 1024), data227 (both at 227 px),
 # generate ($PAIRS, default 100K, pokes, mjx backend, 8192 worlds a batch, into /tmp/gen; with
 # GENERATE_TWICE=1 again into /tmp/gen2 with warm caches),
@@ -62,7 +62,7 @@ for part in "$@"; do
         && bench --only eval --batch 1024 --repeats 2 --config.eval.mjx_impl=warp;;
     world) bench --only world --batch 4096 --pool 0;;
     data) for worlds in ${WORLDS:-8192}; do
-        for check in ${CHECKS:-0}; do   # sim.steps_per_check (0: the device's default)
+        for check in ${CHECKS:-1}; do   # sim.steps_per_check
           bench --only data --batch $worlds --repeats 1 --backends mjx --sizes 64 \
             --config.sim.steps_per_check=$check
         done

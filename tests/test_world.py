@@ -102,6 +102,14 @@ def test_jittered_layout_moves_each_object_a_little(world, rollout):
   assert not bool(world.jittered_layout(tipped, jax.random.key(3), radius, turn)[2])
 
 
+def test_a_batch_checks_for_busy_worlds_at_least_every_step(tiny_config):
+  config = tiny_config.copy_and_resolve_references()
+  with config.unlocked():
+    config.sim.steps_per_check = 0
+  with pytest.raises(ValueError, match='steps_per_check=0 must be at least 1'):
+    world_lib.PokeWorld(config.sim, config.render)
+
+
 def test_poke_or_place_is_the_poke_or_the_placement(tiny_config, fns, rollout):
   """One loop of physics steps for both: the worlds placed again end as `place_batch`
   leaves them, the others as `poke_batch` does, each world taking its own steps (up to the

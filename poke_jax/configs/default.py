@@ -44,9 +44,9 @@ def sim_config() -> ml_collections.ConfigDict:
       poke_length=(0.04, 0.12),     # Range of poke lengths l (m).
       poke_reach=0.0,               # Plane world: a force at p acts on an object this close
                                     # (m), at its nearest point (the arena's finger has a size).
-      steps_per_check=0,            # MJX: physics steps of a batch between its checks for a
-                                    # busy world, each a wait on the device (0: 8 on a GPU,
-                                    # 1 elsewhere; results do not depend on it).
+      steps_per_check=1,            # MJX: physics steps of a batch between its checks for a
+                                    # busy world, each a wait on the device (results do not
+                                    # depend on it; see PokeWorld._simulate).
       warp_contacts=32,             # MJX Warp buffers per world: contacts and constraint
       warp_constraints=192,         # rows (settled tiny worlds used < 7 and <= 48; Warp
                                     # warns when a step overflows them).

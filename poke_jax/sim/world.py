@@ -171,8 +171,9 @@ class PokeWorld:
       raise ValueError('the arena enables sleeping islands, whose state `STATE_FIELDS` '
                        'does not hold: remove the sleep flag from its <option>')
     self.mjx_model = mjx_impl.put_model(m, impl)
-    self.steps_per_check = sim.get('steps_per_check', 0) or (
-        8 if jax.default_backend() == 'gpu' else 1)
+    self.steps_per_check = sim.get('steps_per_check', 1)
+    if self.steps_per_check < 1:
+      raise ValueError(f'sim.steps_per_check={self.steps_per_check} must be at least 1')
     # MJX's step over a batch, jitted: the settling and poke loops share its trace (seconds
     # of tracing each) wherever their batches have one shape.
     self._step_batch = jax.jit(self._batch_fn(mjx.step))
@@ -309,8 +310,9 @@ class PokeWorld:
     # batching holds finished worlds itself): no select of its state, a check every step.
     hold = data.qpos.shape[0] > 1
     # Each check whether a world is busy waits for the device (a GPU idles while the host
-    # launches the next step's kernels): a batch checks every `steps_per_check` steps,
-    # its finished worlds held meanwhile, which changes no world's physics.
+    # launches the next step's kernels): a batch checks every `sim.steps_per_check` steps,
+    # its finished worlds held meanwhile, which changes no world's physics, at the cost of
+    # up to that many steps less one after its last world is done.
     per_check = self.steps_per_check if hold else 1
 
     def one_step(carry):
