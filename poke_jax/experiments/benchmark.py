@@ -12,8 +12,8 @@ placements), rendering and poke sampling, each call waited for, and the rest (th
 labels and copies); the world-steps per pair that the batches compute and the share of
 them that a world needed (`collect.StepCount`; MJX steps a whole batch until its slowest
 world rests); the physics' milliseconds per step of the whole batch, and for MJX those of
-its step alone (`mjx.step` on the batch in a loop of 50, no holding of finished worlds):
-the gap is the loop's own cost.
+one random poke of the batch as `poke_batch` runs it beside those of the same physics in a
+loop of fixed length with no rest test, holding or checks: the gap is the loop's own cost.
 train: training samples/s and model FLOPs utilization of `train_step`.
 write: TFDS writes of dataset pairs/s (`--batch` canned pairs of each `--sizes` image
 size through the dataset builder, no physics): what `generate` adds to synthesis.
@@ -110,13 +110,23 @@ class _Phases:
     return timed
 
 
-def _step_alone_ms(world, state, steps: int = 50) -> float:
-  """Milliseconds per `mjx.step` of a whole batch (`state`, after a reset), stepped `steps`
-  times in one jitted loop with nothing else: the physics' floor."""
-  loop = jax.jit(lambda d: jax.lax.fori_loop(0, steps, lambda _, d: world._step_batch(d), d))  # pylint: disable=protected-access
-  jax.block_until_ready(loop(state.data))
-  _, seconds = _timed(loop, state.data)
-  return 1e3 * seconds / steps
+def _loop_cost_ms(world, state, action) -> tuple[float, float]:
+  """Milliseconds per step of a batch's poke `action` from `state`, as `poke_batch` runs it
+  (the rest test, finished worlds held, a check for busy worlds every
+  `sim.steps_per_check` steps), and of the same poke's physics for as many steps with
+  none of these (the finger's drive and `mjx.step` in a loop of fixed length; worlds that
+  are done step on at rest): the gap is the loop's own cost."""
+  poke = jax.jit(world.poke_batch)
+  jax.block_until_ready(poke(state, action))
+  poked, seconds = _timed(poke, state, action)
+  steps = int(np.max(poked.num_steps))
+  data, _, drive = world._poke_program(state, action)  # pylint: disable=protected-access
+  batch = action.shape[0]
+  free = jax.jit(lambda d: jax.lax.fori_loop(
+      0, steps, lambda i, d: world._step_batch(drive(d, jnp.full(batch, i))), d))  # pylint: disable=protected-access
+  jax.block_until_ready(free(data))
+  _, free_seconds = _timed(free, data)
+  return 1e3 * seconds / steps, 1e3 * free_seconds / steps
 
 
 def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) -> dict:
@@ -158,9 +168,12 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
       'physics ms per batch step': 1e3 * timed['physics'] * batch / max(
           steps.stepped - stepped_first, 1)}
   if backend == 'mjx':
+    world = collector.world
     state = physics.reset(jax.random.split(jax.random.key(1), len(ids(0))))
-    results.update(mjx_impl=collector.world.impl,
-                   **{'step alone ms': _step_alone_ms(collector.world, state)})
+    action = batched.jitted(world)['random_pokes'](state, jax.random.key(2))
+    looped, free = _loop_cost_ms(world, state, action)
+    results.update({'mjx_impl': world.impl, 'poke ms a batch step': looped,
+                    'same steps without checks or holding ms': free})
   return results
 
 
