@@ -110,13 +110,14 @@ class _Phases:
     return timed
 
 
-def _loop_cost_ms(world, state, action) -> tuple[float, float]:
+def _loop_cost_ms(world, fns, state, action) -> tuple[float, float]:
   """Milliseconds per step of a batch's poke `action` from `state`, as `poke_batch` runs it
   (the rest test, finished worlds held, a check for busy worlds every
   `sim.steps_per_check` steps), and of the same poke's physics for as many steps with
   none of these (the finger's drive and `mjx.step` in a loop of fixed length; worlds that
-  are done step on at rest): the gap is the loop's own cost."""
-  poke = jax.jit(world.poke_batch)
+  are done step on at rest): the gap is the loop's own cost. `fns`: the world's
+  `batched.jitted` functions."""
+  poke = fns['poke']
   jax.block_until_ready(poke(state, action))
   poked, seconds = _timed(poke, state, action)
   steps = int(np.max(poked.num_steps))
@@ -170,8 +171,8 @@ def benchmark_data(config, backend: str, size: int, batch: int, repeats: int) ->
   if backend == 'mjx':
     world = collector.world
     state = physics.reset(jax.random.split(jax.random.key(1), len(ids(0))))
-    action = batched.jitted(world)['random_pokes'](state, jax.random.key(2))
-    looped, free = _loop_cost_ms(world, state, action)
+    action = physics.fns['random_pokes'](state, jax.random.key(2))
+    looped, free = _loop_cost_ms(world, physics.fns, state, action)
     results.update({'mjx_impl': world.impl, 'poke ms a batch step': looped,
                     'same steps without checks or holding ms': free})
   return results
